@@ -1,0 +1,28 @@
+"""Typed exceptions of the core library.
+
+Every message names the bad key, value or field and what was expected.
+"""
+
+
+class HisError(Exception):
+    """Base class of all errors raised by :mod:`his`."""
+
+
+class ParameterError(HisError, ValueError):
+    """A parameter (vehicle, node or scenario) is missing, malformed or out of range."""
+
+
+class DimensionError(HisError, ValueError):
+    """An array has the wrong shape."""
+
+
+class ModeLabelError(HisError, RuntimeError):
+    """The modes of a model cannot be labelled unambiguously from their shapes."""
+
+
+class BagError(HisError, RuntimeError):
+    """A bag cannot be written or read (malformed, truncated beyond recovery, ...)."""
+
+
+class StackError(HisError, ValueError):
+    """A stack description (``his launch``) is malformed."""
