@@ -1,0 +1,286 @@
+"""Motion-mode energies, ratios, dominant mode and energy class (thesis eqs 3.9-3.16, 3.20).
+
+Decomposition (eqs 3.9-3.11, 3.19-3.20). With the modal matrix Gamma = [Psi; Psi Lambda]
+(2n x n, complex) a *real* state X can only be written as ``X = Gamma q + conj(Gamma q)``
+``= 2 Re(Gamma q)``: eq 3.10 read with Gamma alone cannot reproduce a real X. We therefore
+solve over the full eigenbasis ``[Gamma, conj(Gamma)]``, which is what ``pinv`` of eq 3.10
+gives when both conjugate halves are kept, and in real arithmetic: the basis
+``B = [Re v_1, Im v_1, ..., Re v_n, Im v_n]`` and coefficients ``c = P X``. Mode i's part of
+the state is ``X_i = c_2i Re v_i + c_2i+1 Im v_i = 2 Re(q_i v_i)`` with
+``q_i = (c_2i - 1j c_2i+1) / 2``; ``Y_i, Y_i'`` of eq 3.11 are its two halves.
+``P = (B^T W B)^-1 B^T W`` is the weighted least-squares estimate of eq 3.20 (with W = I,
+a square invertible B, it is ``B^-1``); a user weighting matters when the basis is cut to
+a subset of modes (``basis_modes``) or states are measured with unequal confidence.
+
+Ground input. The state is taken relative to the static equilibrium that the current
+road elevation imposes: ``X~ = X - [G x_g; 0]`` with ``G = K^-1 F_road``. The kinetic
+energy stays absolute (eq 3.12); the potential energy is that of the spring deflections
+beyond the road-imposed static ones. In the thesis's notation y_g,i is the mode-i part
+of ``[G x_g; 0]``. With ``x_g = 0`` this is exactly the unforced MEM. See docs/mem.md.
+
+Energies (eqs 3.12-3.16): ``e_k,i = 1/2 Y_i'^T M Y_i'``, ``e_p,i = 1/2 Y~_i^T K Y~_i``
+(= the H form of eq 3.13), ``e_i = e_k,i + e_p,i``, ``eta_i = e_i / sum e``. Each is a
+quadratic form of the two coefficients of mode i, so the whole MEM is one matrix product
+per batch of samples followed by squares: it is vectorised over N samples.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from his.errors import DimensionError, ParameterError
+from his.mem.modal import modal_analysis
+from his.mem.modes import EXT_MOTION, NO_DOMINANT_MODE, NUM_MODES, VIB_MOTION, VIBRATION, mode_index
+
+#: Default class thresholds (J), Table 3.1 leaves them to the user. alpha: a body roll of
+#: about 2 deg stores ~15-20 J in the Table 3.2 SUV; beta: ~1 kJ is the roll energy at which
+#: the static load of a wheel is taken off (lift-off, about 11 deg of roll).
+DEFAULT_ALPHA_J = 20.0
+DEFAULT_BETA_J = 1000.0
+#: Below this total energy (J) no mode dominates and all ratios are 0.
+DEFAULT_MIN_TOTAL_ENERGY_J = 1e-9
+
+
+@dataclass(frozen=True)
+class MemResult:
+    """MEM output for N samples; arrays indexed by mode follow ``MODE_NAMES``.
+
+    Attributes
+    ----------
+    kinetic, potential, energy : ndarray, shape (N, 7)
+        e_k,i, e_p,i and e_i (J); 0 for modes the model does not have.
+    ratio : ndarray, shape (N, 7)
+        eta_i (-); rows sum to 1, or are all 0 when no mode dominates.
+    total : ndarray, shape (N,)
+        E (J).
+    dominant : ndarray, shape (N,), uint8
+        Index of the largest ratio, or ``NO_DOMINANT_MODE`` (255).
+    energy_class : ndarray, shape (N,), uint8
+        Table 3.1 class of the dominant mode's energy.
+    mode_class : ndarray, shape (N, 7), uint8
+        Table 3.1 class of each mode's energy.
+    """
+
+    kinetic: np.ndarray
+    potential: np.ndarray
+    energy: np.ndarray
+    ratio: np.ndarray
+    total: np.ndarray
+    dominant: np.ndarray
+    energy_class: np.ndarray
+    mode_class: np.ndarray
+
+    def __len__(self):
+        return len(self.total)
+
+    def sample(self, k):
+        """The k-th sample as a dict of scalars and length-7 arrays."""
+        return {f: getattr(self, f)[k] for f in self.__dataclass_fields__}
+
+
+class MotionModeEnergy:
+    """The MEM for one linear vehicle model.
+
+    Parameters
+    ----------
+    model : LinearVehicleModel
+    alpha, beta : float
+        Energy-class thresholds (J), ``0 < alpha < beta`` (Table 3.1).
+    weighting : array_like, optional
+        State weighting W of eq 3.20: shape (2n,) (diagonal) or (2n, 2n), symmetric
+        positive definite. Default identity.
+    basis_modes : sequence of str, optional
+        Modes kept in the superposition (default all); the others are treated as error.
+    min_total_energy : float
+        Total energy (J) below which no mode dominates.
+
+    Examples
+    --------
+    >>> from his.params import load_vehicle
+    >>> from his.models import build_model
+    >>> mem = MotionModeEnergy(build_model(load_vehicle('suv_table3_2')))
+    >>> X = mem.mode_state('body_roll', amplitude=0.01)
+    >>> r = mem.compute(X)
+    >>> int(r.dominant[0]), round(float(r.ratio[0, 0]), 6)
+    (0, 1.0)
+    """
+
+    def __init__(self, model, *, alpha=DEFAULT_ALPHA_J, beta=DEFAULT_BETA_J, weighting=None,
+                 basis_modes=None, min_total_energy=DEFAULT_MIN_TOTAL_ENERGY_J):
+        if not (np.isfinite(alpha) and np.isfinite(beta) and 0 < alpha < beta):
+            raise ParameterError(f'energy thresholds must satisfy 0 < alpha < beta (J), got '
+                                 f'alpha={alpha!r}, beta={beta!r}')
+        if not min_total_energy >= 0:
+            raise ParameterError(f'min_total_energy must be >= 0 J, got {min_total_energy!r}')
+        self.model = model
+        self.modes = modal_analysis(model)
+        self.alpha, self.beta = float(alpha), float(beta)
+        self.min_total_energy = float(min_total_energy)
+        n = model.n
+        self.n_state = 2 * n
+        v = self.modes.eigenvectors()                        # (2n, n) complex
+        self._basis = np.empty((2 * n, 2 * n))
+        self._basis[:, 0::2], self._basis[:, 1::2] = v.real, v.imag
+        keep = self._kept_columns(basis_modes)
+        self._P = self._estimator(weighting, keep)           # (2n, 2n) coefficient map
+        self._road_shift = model.static_road_response()      # (n, n_w)
+        self._build_energy_maps(keep)
+
+    # -- set-up -----------------------------------------------------------------------
+    def _kept_columns(self, basis_modes):
+        if basis_modes is None:
+            return list(range(self.model.n))
+        cols = []
+        for name in basis_modes:
+            col = self.modes.column_of(name)
+            if col is None:
+                raise ParameterError(f'basis_modes: model {self.model.name} has no mode {name!r}; '
+                                     f'it has {self.modes.names}')
+            cols.append(col)
+        if not cols:
+            raise ParameterError('basis_modes must name at least one mode')
+        return sorted(set(cols))
+
+    def _estimator(self, weighting, keep):
+        m = self.n_state
+        if weighting is None:
+            W = np.eye(m)
+        else:
+            W = np.asarray(weighting, dtype=float)
+            if W.shape == (m,):
+                W = np.diag(W)
+            if W.shape != (m, m) or not np.all(np.isfinite(W)):
+                raise DimensionError(f'weighting must be finite with shape ({m},) or ({m}, {m}), '
+                                     f'got {np.shape(weighting)}')
+            if not np.allclose(W, W.T) or np.linalg.eigvalsh(W).min() <= 0:
+                raise ParameterError('weighting must be symmetric positive definite')
+        idx = np.ravel([[2 * c, 2 * c + 1] for c in keep])
+        B = self._basis[:, idx]
+        Pk = np.linalg.solve(B.T @ W @ B, B.T @ W)
+        P = np.zeros((m, m))
+        P[idx] = Pk
+        return P
+
+    def _build_energy_maps(self, keep):
+        """Linear maps whose squared outputs, summed in pairs, are the mode energies."""
+        n, mdl = self.model.n, self.model
+        lam, phi = self.modes.eigenvalues, self.modes.shapes
+        maps = np.zeros((self.n_state, 4 * NUM_MODES))  # [kin a, kin b, pot a, pot b] per slot
+        for col in keep:
+            slot = self.modes.labels[col]
+            disp = np.stack([phi[:, col].real, phi[:, col].imag], axis=1)        # (n, 2)
+            vel = np.stack([(lam[col] * phi[:, col]).real,
+                            (lam[col] * phi[:, col]).imag], axis=1)
+            for k, gram in enumerate((vel.T @ mdl.M @ vel, disp.T @ mdl.K @ disp)):
+                w, V = np.linalg.eigh(0.5 * (gram + gram.T))
+                root = np.sqrt(np.clip(w, 0.0, None) / 2.0)[:, None] * V.T          # R^T R = G/2
+                rows = self._P[[2 * col, 2 * col + 1]]                               # (2, 2n)
+                maps[:, 4 * slot + 2 * k:4 * slot + 2 * k + 2] = (root @ rows).T
+        self._map_x = maps
+        self._map_g = -self._road_shift.T @ maps[:n]                               # (n_w, 28)
+
+    # -- helpers ----------------------------------------------------------------------
+    def _as_batch(self, X, x_g):
+        X = np.asarray(X, dtype=float)
+        single = X.ndim == 1
+        X = np.atleast_2d(X)
+        if X.ndim != 2 or X.shape[1] != self.n_state:
+            raise DimensionError(f'state must have shape (N, {self.n_state}) = [q, q_dot] of '
+                                 f'{self.model.dof_names}, got {np.shape(X)}')
+        if x_g is not None:
+            x_g = np.atleast_2d(np.asarray(x_g, dtype=float))
+            if x_g.shape != (X.shape[0], self.model.n_wheels):
+                raise DimensionError(f'road input must have shape ({X.shape[0]}, '
+                                     f'{self.model.n_wheels}), got {x_g.shape}')
+        return X, x_g, single
+
+    def mode_state(self, name, amplitude=1.0, phase=0.0):
+        """State of a free vibration purely in one mode, ``2 Re(a e^{i phase} v_i)``, shape (2n,)."""
+        col = self.modes.column_of(name)
+        if col is None:
+            raise ParameterError(f'model {self.model.name} has no mode {name!r}')
+        v = self.modes.eigenvectors()[:, col]
+        return np.real(amplitude * np.exp(1j * phase) * v)
+
+    # -- the method -------------------------------------------------------------------
+    def modal_amplitudes(self, X, x_g=None):
+        """Complex modal amplitudes q (eq 3.10/3.20), shape (N, n), in column order.
+
+        ``X~ = 2 Re(Gamma q)`` when all modes are kept.
+        """
+        X, x_g, _ = self._as_batch(X, x_g)
+        c = self._relative(X, x_g) @ self._P.T
+        return (c[:, 0::2] - 1j * c[:, 1::2]) / 2
+
+    def _relative(self, X, x_g):
+        if x_g is None:
+            return X
+        Xr = X.copy()
+        Xr[:, :self.model.n] -= x_g @ self._road_shift.T
+        return Xr
+
+    def project(self, X, x_g=None):
+        """Each mode's displacement and velocity, eq 3.11.
+
+        Returns
+        -------
+        Y, Y_dot : ndarray, shape (N, 7, n)
+            Indexed by mode slot (``MODE_NAMES``); Y is relative to the road-imposed
+            static equilibrium, Y_dot is absolute. Zero for modes the model lacks.
+        """
+        X, x_g, _ = self._as_batch(X, x_g)
+        c = self._relative(X, x_g) @ self._P.T
+        n = self.model.n
+        Y = np.zeros((X.shape[0], NUM_MODES, n))
+        Yd = np.zeros_like(Y)
+        v = self.modes.eigenvectors()
+        for col, slot in enumerate(self.modes.labels):
+            part = c[:, [2 * col]] * v[:, col].real + c[:, [2 * col + 1]] * v[:, col].imag
+            Y[:, slot], Yd[:, slot] = part[:, :n], part[:, n:]
+        return Y, Yd
+
+    def compute(self, X, x_g=None):
+        """Run the MEM on N states.
+
+        Parameters
+        ----------
+        X : array_like, shape (N, 2n) or (2n,)
+            ``[q, q_dot]`` in the model's coordinates (m, rad, m/s, rad/s).
+        x_g : array_like, shape (N, n_w) or (n_w,), optional
+            Road elevation under each wheel (m). None means a level road.
+
+        Returns
+        -------
+        MemResult
+        """
+        X, x_g, _ = self._as_batch(X, x_g)
+        U = X @ self._map_x
+        if x_g is not None:
+            U += x_g @ self._map_g
+        U *= U
+        pair = U[:, 0::2] + U[:, 1::2]                  # (N, 14): [kin, pot] per slot
+        kin, pot = pair[:, 0::2], pair[:, 1::2]
+        return self._finish(kin, pot)
+
+    def _finish(self, kin, pot):
+        energy = kin + pot
+        total = energy.sum(axis=1)
+        live = total > self.min_total_energy
+        ratio = np.zeros_like(energy)
+        np.divide(energy, total[:, None], out=ratio, where=live[:, None])
+        dominant = np.where(live, np.argmax(energy, axis=1), NO_DOMINANT_MODE).astype(np.uint8)
+        mode_class = self.classify(energy)
+        dom_energy = np.take_along_axis(energy, np.minimum(dominant, NUM_MODES - 1)[:, None],
+                                        axis=1)[:, 0]
+        energy_class = np.where(live, self.classify(dom_energy), VIBRATION).astype(np.uint8)
+        return MemResult(kinetic=kin, potential=pot, energy=energy, ratio=ratio, total=total,
+                         dominant=dominant, energy_class=energy_class, mode_class=mode_class)
+
+    def classify(self, energy):
+        """Table 3.1 class of energies (J): VIBRATION, VIB_MOTION or EXT_MOTION."""
+        e = np.asarray(energy)
+        return np.where(e >= self.beta, EXT_MOTION,
+                        np.where(e >= self.alpha, VIB_MOTION, VIBRATION)).astype(np.uint8)
+
+    def mode_slot(self, name):
+        return mode_index(name)
