@@ -1,0 +1,1 @@
+"""Motion-mode energy detector node (thesis Ch 3): VehicleState in, ModeEnergy out."""

@@ -1,0 +1,118 @@
+"""mem_node: the motion-mode energy method on every VehicleState (thesis Ch 3).
+
+Subscribes ``/his/vehicle_state`` (his_msgs/VehicleState), publishes
+``/his/mode_energy`` (his_msgs/ModeEnergy) for every valid sample, and in lock-step
+``/his/step_ack``. Invalid input (NaN/Inf, wrong sizes, stale or out-of-order stamps)
+is dropped, counted and reported on /diagnostics; it never reaches the MEM, which is
+memoryless, so later output is unaffected.
+"""
+
+import time
+from collections import deque
+
+import numpy as np
+from rclpy.node import Node
+
+from his.errors import ParameterError
+from his.mem import MotionModeEnergy
+from his.models import build_model
+from his.params import load_vehicle
+from his_msgs.msg import ModeEnergy, StepAck, VehicleState
+from his_ros import qos
+from his_ros.convert import fill_mode_energy, stamp_ns, state_arrays
+from his_ros.diagnostics import NodeDiagnostics
+from his_ros.params import Param, declare
+
+SPECS = (
+    Param('vehicle', 'suv_table3_2', str, 'vehicle parameter set: shipped name or YAML path'),
+    Param('alpha_J', 20.0, float, 'vibration / vib-motion energy threshold alpha (J)', min=0.0),
+    Param('beta_J', 1000.0, float, 'vib-motion / ext-motion energy threshold beta (J)', min=0.0),
+    Param('min_total_energy_J', 1e-9, float, 'total energy below which no mode dominates (J)',
+          min=0.0),
+    Param('max_age_s', 0.5, float, 'drop states older than this against the node clock (s); '
+          '0 disables', min=0.0, max=3600.0),
+    Param('qos', 'lockstep', str, 'QoS of the state/energy topics', choices=('lockstep', 'sensor')),
+    Param('lockstep_ack', False, bool, 'publish /his/step_ack after each sample (lock-step)'),
+    Param('input_topic', '/his/vehicle_state', str, 'VehicleState topic'),
+    Param('output_topic', '/his/mode_energy', str, 'ModeEnergy topic'),
+)
+
+
+class MemNode(Node):
+    """MEM detector node."""
+
+    def __init__(self, stop):
+        super().__init__('mem_node')
+        self.stop = stop
+        self.p = p = declare(self, SPECS)
+        if p['beta_J'] <= p['alpha_J']:
+            raise ParameterError(f'beta_J = {p["beta_J"]} must exceed alpha_J = {p["alpha_J"]}')
+        vehicle = load_vehicle(p['vehicle'])
+        if vehicle.layout != 'full_car':
+            raise ParameterError(f'vehicle {vehicle.name!r} has layout {vehicle.layout}; mem_node '
+                                 f'works on the 7-DOF VehicleState and needs a full_car set')
+        self.mem = MotionModeEnergy(build_model(vehicle), alpha=p['alpha_J'], beta=p['beta_J'],
+                                    min_total_energy=p['min_total_energy_J'])
+        self.diag = NodeDiagnostics(self)
+        self.diag.set_value('vehicle', vehicle.name)
+        self.pub = self.create_publisher(
+            ModeEnergy, p['output_topic'], qos.PROFILES[p['qos']],
+            event_callbacks=qos.mismatch_callbacks(self, self.diag, p['output_topic'], 'publisher'))
+        self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
+                        if p['lockstep_ack'] else None)
+        self.sub = self.create_subscription(
+            VehicleState, p['input_topic'], self.on_state, qos.READER_PROFILES[p['qos']],
+            event_callbacks=qos.mismatch_callbacks(self, self.diag, p['input_topic'],
+                                                   'subscription'))
+        self.last_stamp = None
+        self.last_index = None
+        self.latency_us = deque(maxlen=5000)
+        self.create_timer(1.0, self._report_latency)
+        self.out = ModeEnergy()
+        self.get_logger().info(
+            f'MEM on {vehicle.name}: modes {", ".join(self.mem.modes.names)}; '
+            f'{p["input_topic"]} -> {p["output_topic"]} ({p["qos"]})')
+
+    def _drop(self, reason, msg):
+        self.diag.count(f'dropped_{reason}', warn=(
+            f'dropped VehicleState sample {msg.sample_index}: {reason.replace("_", " ")}'))
+
+    def on_state(self, msg):
+        t0 = time.perf_counter()
+        self.diag.count('received')
+        X, zg = state_arrays(msg)
+        if X is None:
+            return self._drop(zg, msg)
+        ns = stamp_ns(msg.header.stamp)
+        if self.last_stamp is not None and ns <= self.last_stamp:
+            return self._drop('out_of_order', msg)
+        max_age = self.p['max_age_s']
+        if max_age > 0 and self.get_clock().now().nanoseconds - ns > max_age * 1e9:
+            return self._drop('stale', msg)
+        if self.last_index is not None and msg.sample_index != self.last_index + 1:
+            self.diag.count('sample_gaps', warn=(
+                f'sample index jumped from {self.last_index} to {msg.sample_index}'))
+        self.last_stamp, self.last_index = ns, msg.sample_index
+        result = self.mem.compute(X, zg)
+        self.pub.publish(fill_mode_energy(self.out, msg, result, 0, self.p['alpha_J'],
+                                          self.p['beta_J']))
+        self.diag.count('published')
+        self.latency_us.append((time.perf_counter() - t0) * 1e6)
+        if self.ack_pub is not None:
+            self.ack_pub.publish(StepAck(header=msg.header, node_name=self.get_fully_qualified_name(),
+                                         sample_index=msg.sample_index))
+
+    def _report_latency(self):
+        if self.latency_us:
+            lat = np.asarray(self.latency_us)
+            self.diag.set_value('latency_p50_us', f'{np.percentile(lat, 50):.1f}')
+            self.diag.set_value('latency_p99_us', f'{np.percentile(lat, 99):.1f}')
+
+
+def main(args=None):
+    from his_ros.runner import run
+    raise SystemExit(run(MemNode, args))
+
+
+if __name__ == '__main__':
+    main()

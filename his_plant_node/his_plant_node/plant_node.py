@@ -1,0 +1,231 @@
+"""plant_node: a simulated vehicle on a road, stepped at a fixed rate (default 1 kHz).
+
+Publishes ``/his/vehicle_state`` (VehicleState), ``/his/suspension_measurement``
+(SuspensionMeasurement), ``/his/run_status`` (RunStatus) and, in lock-step, ``/clock``.
+
+Timing modes:
+- ``realtime``: samples follow the wall clock (sensor-data QoS); the node catches up if it
+  falls behind and counts the overruns.
+- ``lockstep``: reliable QoS; after each sample the node waits until every reader has
+  every configured participant (the MEM node, the recorder, later the controller) has
+  published a StepAck for it, then advances. Output is deterministic and nothing is lost.
+The run ends after ``duration_s`` (then the node exits 0) or on SIGINT.
+"""
+
+import time
+
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from his.errors import ParameterError
+from his.mem import MotionModeEnergy
+from his.models import build_model
+from his.params import load_vehicle
+from his.road import road_from_config
+from his.sim import LinearPlant
+from his_msgs.msg import RunStatus, StepAck, SuspensionMeasurement, VehicleState
+from his_ros import qos
+from his_ros.convert import fill_measurement, fill_state, ns_to_stamp
+from his_ros.diagnostics import NodeDiagnostics
+from his_ros.params import Param, declare, group
+
+SPECS = (
+    Param('vehicle', 'suv_table3_2', str, 'vehicle parameter set: shipped name or YAML path'),
+    Param('model', '7dof', str, 'vehicle model', choices=('7dof',)),
+    Param('scenario', 'unnamed', str, 'run name reported in /his/run_status'),
+    Param('dt_s', 0.001, float, 'integration and publication step (s)', min=1e-5, max=0.01),
+    Param('duration_s', 5.0, float, 'simulated duration (s); 0 = until SIGINT', min=0.0),
+    Param('timing', 'lockstep', str, 'timing mode', choices=('lockstep', 'realtime')),
+    Param('frame_id', 'base_link', str, 'header frame_id (ISO 8855 vehicle frame)'),
+    Param('state_topic', '/his/vehicle_state', str, 'VehicleState topic'),
+    Param('measurement_topic', '/his/suspension_measurement', str, 'SuspensionMeasurement topic'),
+    Param('lockstep.participants', [''], 'str[]', 'fully qualified names of nodes whose StepAck '
+          'each sample waits for (lock-step); empty entries are ignored'),
+    Param('lockstep.min_subscribers', 1, int, 'start once the state topic has this many '
+          'subscribers (lock-step)', min=0, max=100),
+    Param('lockstep.start_timeout_s', 30.0, float, 'give up if the subscribers do not appear '
+          'within this time (s)', min=0.1, max=600.0),
+    Param('lockstep.ack_timeout_s', 5.0, float, 'give up if a step is not acknowledged within '
+          'this time (s)', min=0.01, max=600.0),
+    Param('road.type', 'flat', str, 'road input', choices=('flat', 'bump', 'pothole', 'sine')),
+    Param('road.height_m', 0.1, float, 'bump height a (m), eq 3.17; negative = pothole',
+          min=-0.5, max=0.5),
+    Param('road.width_m', 0.2, float, 'bump width b (m), eq 3.17', min=0.001, max=20.0),
+    Param('road.speed_mps', 20 / 3.6, float, 'vehicle speed over the bump (m/s)', min=0.01,
+          max=70.0),
+    Param('road.start_m', 1.0, float, 'distance from the front axle to the bump at t = 0 (m)',
+          min=0.0, max=1000.0),
+    Param('road.track', 'both', str, 'wheels that meet the bump', choices=('left', 'right', 'both')),
+    Param('road.amplitude_m', [0.0, 0.0, 0.0, 0.0], 'float[]', 'sine amplitude per wheel '
+          'FL FR RL RR (m), eq 3.18', min=-0.2, max=0.2),
+    Param('road.frequency_hz', 1.0, float, 'sine frequency (Hz)', min=0.0, max=100.0),
+    Param('road.phase_rad', [0.0, 0.0, 0.0, 0.0], 'float[]', 'sine phase per wheel (rad)'),
+    Param('road.noise_std_m', 0.0, float, 'white-noise standard deviation per wheel (m)',
+          min=0.0, max=0.1),
+    Param('road.seed', 0, int, 'noise seed', min=0, max=2**31 - 1),
+    Param('initial.mode', '', str, "start in a free vibration of this mode ('' = at rest)"),
+    Param('initial.amplitude', 0.01, float, 'largest entry of that mode shape at t = 0 (m or rad)',
+          min=-1.0, max=1.0),
+)
+
+
+class PlantNode(Node):
+    """Simulated 7-DOF vehicle plant."""
+
+    def __init__(self, stop):
+        super().__init__('plant_node')
+        self.stop = stop
+        self.p = p = declare(self, SPECS)
+        vehicle = load_vehicle(p['vehicle'])
+        if vehicle.layout != 'full_car':
+            raise ParameterError(f'vehicle {vehicle.name!r} has layout {vehicle.layout}; the '
+                                 f'7dof model needs a full_car parameter set')
+        model = build_model(vehicle)
+        road_cfg = group(p, 'road')
+        if len(road_cfg['amplitude_m']) != model.n_wheels or len(road_cfg['phase_rad']) != 4:
+            raise ParameterError('road.amplitude_m and road.phase_rad need 4 values (FL FR RL RR)')
+        road = road_from_config(road_cfg, model, p['dt_s'])
+        x0 = None
+        if p['initial.mode']:
+            x0 = MotionModeEnergy(model).mode_state(p['initial.mode'], p['initial.amplitude'])
+        self.plant = LinearPlant(model, road, p['dt_s'], x0)
+        self.n_samples = (int(round(p['duration_s'] / p['dt_s'])) + 1 if p['duration_s'] > 0
+                          else None)
+        self.lockstep = p['timing'] == 'lockstep'
+        self.participants = {n for n in p['lockstep.participants'] if n}
+        self.diag = NodeDiagnostics(self)
+        self.diag.set_value('vehicle', vehicle.name)
+        profile = qos.PROFILES['lockstep' if self.lockstep else 'sensor']
+
+        def pub(msg_type, topic, profile):
+            return self.create_publisher(msg_type, topic, profile, event_callbacks=(
+                qos.mismatch_callbacks(self, self.diag, topic, 'publisher')))
+        self.state_pub = pub(VehicleState, p['state_topic'], profile)
+        self.meas_pub = pub(SuspensionMeasurement, p['measurement_topic'], profile)
+        self.status_pub = pub(RunStatus, '/his/run_status', qos.STATUS)
+        self.clock_pub = pub(Clock, '/clock', 10) if self.lockstep else None
+        self.acked = {}
+        if self.participants:
+            self.create_subscription(StepAck, '/his/step_ack', self.on_ack, qos.ACK)
+        self.state_msg, self.meas_msg = VehicleState(), SuspensionMeasurement()
+        self.started = None
+        self.t_base_ns = 0
+        self.exit_code = 0
+        self.created = time.monotonic()
+        self._status(RunStatus.STARTING)
+        self.get_logger().info(
+            f'{vehicle.name} 7dof, road {road_cfg["type"]}, {p["timing"]}, dt {p["dt_s"]} s, '
+            f'{self.n_samples or "unbounded"} samples')
+
+    # -- helpers --------------------------------------------------------------------
+    def on_ack(self, msg):
+        if msg.sample_index >= self.acked.get(msg.node_name, -1):
+            self.acked[msg.node_name] = msg.sample_index
+
+    def _status(self, state):
+        msg = RunStatus(source_node=self.get_fully_qualified_name(), scenario=self.p['scenario'],
+                        state=state, last_sample_index=max(self.plant.index, 0),
+                        sim_time=self.plant.t)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
+
+    def _publish(self, sample):
+        stamp = ns_to_stamp(self.t_base_ns + round(sample.t * 1e9))
+        if self.clock_pub is not None:
+            self.clock_pub.publish(Clock(clock=stamp))
+        fill_state(self.state_msg, sample, '7dof', self.p['frame_id'], stamp)
+        self.state_pub.publish(self.state_msg)
+        fill_measurement(self.meas_msg, sample, self.plant.measurement(sample), '7dof',
+                         self.p['frame_id'], stamp)
+        self.meas_pub.publish(self.meas_msg)
+        self.diag.count('published')
+        self.diag.set_value('sim_time_s', f'{sample.t:.3f}')
+
+    def _done(self):
+        return self.n_samples is not None and self.plant.index + 1 >= self.n_samples
+
+    # -- the loop -------------------------------------------------------------------
+    def spin_step(self, executor):
+        if self.started is None:
+            return self._wait_for_start(executor)
+        if self.lockstep:
+            self._lockstep_step(executor)
+        else:
+            self._realtime_step(executor)
+
+    def _wait_for_start(self, executor):
+        executor.spin_once(timeout_sec=0.02)
+        if self.lockstep:
+            need = self.p['lockstep.min_subscribers']
+            have = self.state_pub.get_subscription_count()
+            if have < need:
+                if time.monotonic() - self.created > self.p['lockstep.start_timeout_s']:
+                    self.diag.set_error(f'only {have} of {need} subscribers on '
+                                        f'{self.p["state_topic"]} after start timeout')
+                    self.exit_code = 1
+                    self.stop.request('start timeout')
+                return
+            time.sleep(0.2)  # let the matched readers finish discovery of our other topics
+        else:
+            self.t_base_ns = self.get_clock().now().nanoseconds
+        self.started = time.monotonic()
+        self._status(RunStatus.RUNNING)
+        self._publish(self.plant.sample())
+        if self.lockstep:
+            self._await_step(executor, 0)
+
+    def _lockstep_step(self, executor):
+        if self._done():
+            return self.stop.request('finished')
+        sample = self.plant.step()
+        self._publish(sample)
+        self._await_step(executor, sample.index)
+
+    def _await_step(self, executor, index):
+        timeout = self.p['lockstep.ack_timeout_s']
+        deadline = time.monotonic() + timeout
+        while any(self.acked.get(n, -1) < index for n in self.participants):
+            executor.spin_once(timeout_sec=0.005)
+            if self.stop:
+                return
+            if time.monotonic() > deadline:
+                missing = sorted(n for n in self.participants if self.acked.get(n, -1) < index)
+                self.diag.set_error(f'lock-step: no StepAck for sample {index} from {missing} '
+                                    f'within {timeout} s; stopping')
+                self.exit_code = 1
+                return self.stop.request('ack timeout')
+        executor.spin_once(timeout_sec=0)
+
+    def _realtime_step(self, executor):
+        due = int((time.monotonic() - self.started) / self.plant.dt)
+        behind = due - self.plant.index
+        if behind > 50:
+            self.diag.count('overruns', warn=f'real-time plant {behind} samples behind the clock')
+        while self.plant.index < due and not self._done():
+            self._publish(self.plant.step())
+        if self._done():
+            return self.stop.request('finished')
+        executor.spin_once(timeout_sec=max(0.0, self.plant.dt / 2))
+
+    def finish(self, executor):
+        """Publish the final run status and let readers collect what is in flight."""
+        finished = self.stop.reason == 'finished'
+        self._status(RunStatus.FINISHED if finished else RunStatus.ABORTED)
+        for pub in (self.state_pub, self.meas_pub, self.status_pub):
+            pub.wait_for_all_acked(Duration(seconds=1))
+        self.diag.publish()
+        end = time.monotonic() + 0.2
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        self.get_logger().info(f'run {"finished" if finished else "stopped"} after '
+                               f'{self.plant.index + 1} samples ({self.plant.t:.3f} s)')
+
+
+def main(args=None):
+    from his_ros.runner import run
+    raise SystemExit(run(PlantNode, args))
+
+
+if __name__ == '__main__':
+    main()

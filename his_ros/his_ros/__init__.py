@@ -1,0 +1,1 @@
+"""Node-side glue of the HIS stack: everything that touches rclpy or messages."""

@@ -1,0 +1,98 @@
+"""Conversion between his_msgs messages and the numpy arrays of the core.
+
+Checks happen here, at the node boundary: :func:`state_arrays` returns a reason string
+instead of arrays for a message the core must not see.
+"""
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+
+from his.mem import NUM_MODES
+
+N_Q = 7      # 7-DOF coordinates
+N_WHEELS = 4
+
+
+def stamp_ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns):
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def state_arrays(msg):
+    """``(X (14,), z_g (4,))`` of a VehicleState, or ``(None, reason)`` if it is unusable.
+
+    Reasons: ``'wrong_size'`` (an array of the wrong length), ``'non_finite'`` (NaN/Inf).
+    """
+    q, qd, zg = msg.q, msg.q_dot, msg.z_g
+    if len(q) != N_Q or len(qd) != N_Q or len(zg) != N_WHEELS or len(msg.z_g_dot) != N_WHEELS:
+        return None, 'wrong_size'
+    X = np.concatenate([np.asarray(q, dtype=float), np.asarray(qd, dtype=float)])
+    zg = np.asarray(zg, dtype=float)
+    if not (np.isfinite(X).all() and np.isfinite(zg).all()
+            and np.isfinite(np.asarray(msg.z_g_dot, dtype=float)).all()):
+        return None, 'non_finite'
+    return X, zg
+
+
+def fill_state(msg, sample, model_id, frame_id, stamp):
+    """Fill a VehicleState from a :class:`his.sim.PlantSample` of a 7-DOF model."""
+    n = N_Q
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.model_id = model_id
+    msg.sample_index = int(sample.index)
+    msg.q = sample.X[:n]
+    msg.q_dot = sample.X[n:]
+    msg.z_g = sample.z_g
+    msg.z_g_dot = sample.z_g_dot
+    msg.has_planar = False
+    return msg
+
+
+def fill_measurement(msg, sample, meas, source_id, frame_id, stamp):
+    """Fill a SuspensionMeasurement from a plant sample and its ``measurement()`` dict.
+
+    Channels the model does not have (lateral/longitudinal acceleration, circuit
+    pressures, a missing rate) are marked invalid and carry NaN.
+    """
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.source_id = source_id
+    msg.sample_index = int(sample.index)
+    msg.deflection = meas['deflection']
+    msg.deflection_valid = [True] * N_WHEELS
+    msg.accel_vertical = meas['accel_vertical']
+    msg.accel_vertical_valid = True
+    msg.accel_lateral = msg.accel_longitudinal = math.nan
+    msg.accel_lateral_valid = msg.accel_longitudinal_valid = False
+    msg.hub_accel = meas['hub_accel']
+    msg.hub_accel_valid = [True] * N_WHEELS
+    msg.circuit_pressure = [math.nan, math.nan]
+    msg.circuit_pressure_valid = [False, False]
+    msg.roll_rate, msg.pitch_rate = meas['roll_rate'], meas['pitch_rate']
+    msg.roll_rate_valid = not math.isnan(meas['roll_rate'])
+    msg.pitch_rate_valid = not math.isnan(meas['pitch_rate'])
+    return msg
+
+
+def fill_mode_energy(msg, state_msg, result, k, alpha, beta):
+    """Fill a ModeEnergy from row k of a :class:`his.mem.MemResult`."""
+    msg.header = state_msg.header
+    msg.model_id = state_msg.model_id
+    msg.sample_index = state_msg.sample_index
+    msg.kinetic = result.kinetic[k]
+    msg.potential = result.potential[k]
+    msg.energy = result.energy[k]
+    msg.ratio = result.ratio[k]
+    msg.total_energy = float(result.total[k])
+    msg.dominant_mode = int(result.dominant[k])
+    msg.energy_class = int(result.energy_class[k])
+    msg.mode_class = result.mode_class[k].astype(np.uint8)
+    msg.alpha, msg.beta = alpha, beta
+    assert len(msg.energy) == NUM_MODES
+    return msg

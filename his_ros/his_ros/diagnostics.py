@@ -1,0 +1,79 @@
+"""Counters and warnings of a node, published on /diagnostics (diagnostic_msgs)."""
+
+import time
+from collections import Counter
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+class NodeDiagnostics:
+    """Counts events and publishes one DiagnosticStatus per period.
+
+    The level is WARN for a period in which a ``warn`` counter moved, ERROR while
+    :meth:`set_error` holds a message, else OK. Values are the cumulative counters plus
+    whatever :meth:`set_value` holds.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    hardware_id : str
+    period_s : float
+        Publication period (s).
+    """
+
+    def __init__(self, node, hardware_id='sim', period_s=1.0):
+        self.node = node
+        self.name = node.get_fully_qualified_name()
+        self.hardware_id = hardware_id
+        self.counters = Counter()
+        self.values = {}
+        self._warned = Counter()
+        self._last_warning = ''
+        self._error = ''
+        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._timer = node.create_timer(period_s, self.publish)
+        self._last_log = {}
+
+    def count(self, key, n=1, warn=None):
+        """Add n to counter ``key``; with ``warn`` text, log it (throttled) and raise the level."""
+        self.counters[key] += n
+        if warn:
+            self._warned[key] += n
+            self._last_warning = warn
+            now = time.monotonic()
+            if now - self._last_log.get(key, -1e9) >= 1.0:
+                self._last_log[key] = now
+                self.node.get_logger().warning(f'{warn} [{key}: {self.counters[key]}]')
+
+    def set_value(self, key, value):
+        self.values[key] = value
+
+    def set_error(self, message):
+        self._error = message
+        if message:
+            self.node.get_logger().error(message)
+
+    def status(self):
+        st = DiagnosticStatus()
+        st.name = self.name
+        st.hardware_id = self.hardware_id
+        if self._error:
+            st.level, st.message = ERROR, self._error
+        elif self._warned:
+            st.level = WARN
+            st.message = self._last_warning
+        else:
+            st.level, st.message = OK, 'ok'
+        items = dict(self.counters)
+        items.update(self.values)
+        st.values = [KeyValue(key=str(k), value=str(v)) for k, v in sorted(items.items())]
+        return st
+
+    def publish(self):
+        arr = DiagnosticArray()
+        arr.header.stamp = self.node.get_clock().now().to_msg()
+        arr.status = [self.status()]
+        self._pub.publish(arr)
+        self._warned.clear()

@@ -1,0 +1,105 @@
+"""Declaring, reading and checking node parameters from a compact spec.
+
+Every parameter is declared with a descriptor (description with unit, type, range,
+read-only), so ``ros2 param describe`` documents it. Values arriving later through
+``set_parameters`` are checked by the same rules and rejected with a reason.
+"""
+
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult,
+)
+
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+    'float[]': ParameterType.PARAMETER_DOUBLE_ARRAY, 'str[]': ParameterType.PARAMETER_STRING_ARRAY,
+}
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: name, default, type, description (with unit), optional checks."""
+
+    name: str
+    default: object
+    type: object
+    description: str
+    min: float = None
+    max: float = None
+    choices: tuple = None
+    read_only: bool = True
+
+    def check(self, value):
+        """Return an error text, or '' if the value is acceptable."""
+        if self.choices is not None and value not in self.choices:
+            return f'{self.name} = {value!r} must be one of {list(self.choices)}'
+        vals = value if isinstance(value, (list, tuple)) else [value]
+        if self.type in (int, float, 'float[]'):
+            for v in vals:
+                if v != v or v in (float('inf'), float('-inf')):
+                    return f'{self.name} = {value!r} must be finite'
+                if self.min is not None and v < self.min:
+                    return f'{self.name} = {value!r} must be >= {self.min}'
+                if self.max is not None and v > self.max:
+                    return f'{self.name} = {value!r} must be <= {self.max}'
+        return ''
+
+
+def declare(node, specs):
+    """Declare all parameters and return their checked values as a dict.
+
+    Raises
+    ------
+    his.errors.ParameterError
+        Naming the first invalid parameter and what was expected.
+    """
+    from his.errors import ParameterError
+    by_name = {p.name: p for p in specs}
+    for p in specs:
+        desc = ParameterDescriptor(name=p.name, type=_TYPES[p.type], read_only=p.read_only,
+                                   description=p.description)
+        if p.type is float and p.min is not None and p.max is not None:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(p.min),
+                                                            to_value=float(p.max))]
+        if p.type is int and p.min is not None and p.max is not None:
+            desc.integer_range = [IntegerRange(from_value=int(p.min), to_value=int(p.max))]
+        if p.choices:
+            desc.additional_constraints = f'one of {list(p.choices)}'
+        default = p.default
+        if p.type is float and isinstance(default, int):
+            default = float(default)
+        node.declare_parameter(p.name, default, desc, ignore_override=False)
+    values = {}
+    for p in specs:
+        value = node.get_parameter(p.name).value
+        if p.type is float and isinstance(value, int):
+            value = float(value)
+        if p.type == 'float[]':
+            value = [float(v) for v in value]
+        if p.type == 'str[]':
+            value = [str(v) for v in value]
+        err = p.check(value)
+        if err:
+            raise ParameterError(f'{node.get_name()}: parameter {err}')
+        values[p.name] = value
+
+    def on_set(params):
+        for prm in params:
+            spec = by_name.get(prm.name)
+            if spec is None:
+                continue
+            err = spec.check(prm.value)
+            if err:
+                return SetParametersResult(successful=False, reason=err)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+def group(values, prefix):
+    """The ``prefix.*`` entries of a parameter dict, with the prefix stripped."""
+    cut = len(prefix) + 1
+    return {k[cut:]: v for k, v in values.items() if k.startswith(prefix + '.')}

@@ -1,0 +1,74 @@
+"""QoS profiles of the stack's topics, and QoS-mismatch detection.
+
+| profile   | reliability | durability      | history       | used for                        |
+|-----------|-------------|-----------------|---------------|---------------------------------|
+| LOCKSTEP  | reliable    | transient local | keep last 1000| state/measurement/energy, lock-step |
+| SENSOR    | best effort | volatile        | keep last 5   | the same topics in real time    |
+| STATUS    | reliable    | transient local | keep last 1   | /his/run_status (late joiners)  |
+| ACK       | reliable    | volatile        | keep last 100 | /his/step_ack                   |
+
+Lock-step topics keep a 1000-sample history for late-joining readers (a recorder that
+matches a few samples late still receives them); the plant also waits for every reader
+to acknowledge each sample, so nothing is overwritten before it is read.
+"""
+
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data,
+)
+
+LOCKSTEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                      history=HistoryPolicy.KEEP_LAST, depth=1000)
+SENSOR = qos_profile_sensor_data
+STATUS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                    history=HistoryPolicy.KEEP_LAST, depth=1)
+ACK = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                 history=HistoryPolicy.KEEP_LAST, depth=100)
+#: Subscriber side of lock-step topics: volatile, so it also matches SENSOR-less writers
+#: that are reliable but volatile.
+LOCKSTEP_READER = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE,
+                             history=HistoryPolicy.KEEP_LAST, depth=1000)
+
+PROFILES = {'lockstep': LOCKSTEP, 'sensor': SENSOR}
+READER_PROFILES = {'lockstep': LOCKSTEP_READER, 'sensor': SENSOR}
+
+
+def qos_to_dict(qos):
+    """A QoS profile as rosbag2 writes it into ``offered_qos_profiles``."""
+    def dur(d):
+        return {'sec': int(d.nanoseconds // 1_000_000_000), 'nsec': int(d.nanoseconds % 1_000_000_000)}
+    return {
+        'history': int(qos.history), 'depth': int(qos.depth),
+        'reliability': int(qos.reliability), 'durability': int(qos.durability),
+        'deadline': dur(qos.deadline), 'lifespan': dur(qos.lifespan),
+        'liveliness': int(qos.liveliness),
+        'liveliness_lease_duration': dur(qos.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def mismatch_callbacks(node, diagnostics, topic, kind):
+    """Event callbacks that turn an incompatible-QoS or -type event into a counted warning.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    diagnostics : his_ros.diagnostics.NodeDiagnostics
+    topic : str
+    kind : {'publisher', 'subscription'}
+    """
+    def on_qos(event):
+        diagnostics.count('qos_incompatible', warn=(
+            f'{kind} on {topic}: incompatible QoS with a peer (policy '
+            f'{event.last_policy_kind}, {event.total_count} total); no data flows on that link'))
+
+    def on_type(event):
+        diagnostics.count('type_incompatible', warn=(
+            f'{kind} on {topic}: a peer uses an incompatible message type '
+            f'({event.total_count} total)'))
+
+    cls = PublisherEventCallbacks if kind == 'publisher' else SubscriptionEventCallbacks
+    return cls(incompatible_qos=on_qos, incompatible_type=on_type)

@@ -1,0 +1,72 @@
+"""``main()`` of every HIS node: init, spin until SIGINT/SIGTERM, finish, shut down.
+
+rclpy's own signal handler is disabled so a node can still use the middleware after
+SIGINT (a recorder drains its queues, a plant publishes its final run status). SIGINT
+and SIGTERM set a flag; the node's ``spin_step`` loop sees it, calls ``finish()``, then
+the node is destroyed and rclpy shut down. Exit codes: 0 clean (also after SIGINT),
+2 invalid parameters, 1 unexpected error.
+"""
+
+import signal
+import sys
+import threading
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from his.errors import HisError
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM or by the node itself (``request``)."""
+
+    def __init__(self):
+        self._event = threading.Event()
+        self.reason = ''
+
+    def request(self, reason):
+        if not self._event.is_set():
+            self.reason = reason
+        self._event.set()
+
+    def __bool__(self):
+        return self._event.is_set()
+
+
+def run(node_factory, args=None):
+    """Run a node built by ``node_factory(stop_flag)`` until it or a signal stops it.
+
+    The node may define ``spin_step(executor)`` (default: ``spin_once(timeout=0.05)``),
+    ``finish(executor)`` (called once after the stop request, middleware still alive), and
+    ``exit_code`` (int attribute, default 0).
+    """
+    args = sys.argv if args is None else args
+    stop = StopFlag()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda s, f: stop.request(signal.Signals(s).name))
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 0
+    try:
+        node = node_factory(stop)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        step = getattr(node, 'spin_step', None) or (lambda ex: ex.spin_once(timeout_sec=0.05))
+        while not stop and rclpy.ok():
+            step(executor)
+        finish = getattr(node, 'finish', None)
+        if finish is not None:
+            finish(executor)
+        code = int(getattr(node, 'exit_code', 0))
+    except HisError as exc:
+        name = node.get_name() if node is not None else 'node'
+        print(f'[{name}] error: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

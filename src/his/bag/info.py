@@ -1,0 +1,165 @@
+"""Bag summaries (``his bag info``) and metadata recovery (``his bag reindex``)."""
+
+import datetime
+from pathlib import Path
+
+from his.bag.metadata import ROS_DISTRO, build_metadata, write_metadata
+from his.bag.reader import BagReader
+from his.errors import BagError
+
+
+def bag_size_bytes(path):
+    """Total size of the files of a bag (directory or single file), bytes."""
+    path = Path(path)
+    if path.is_file():
+        return path.stat().st_size
+    return sum(p.stat().st_size for p in path.iterdir() if p.is_file())
+
+
+def _human_size(size):
+    value = float(size)
+    for unit in ('B', 'KiB', 'MiB', 'GiB'):
+        if value < 1024 or unit == 'GiB':
+            return f'{value:.0f} {unit}' if unit == 'B' else f'{value:.1f} {unit}'
+        value /= 1024
+    return f'{size} B'
+
+
+def _stamp(ns):
+    if ns is None:
+        return '-'
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    when = datetime.datetime.fromtimestamp(sec, tz=datetime.timezone.utc)
+    return f'{when:%b %d %Y %H:%M:%S}.{nsec:09d} ({sec}.{nsec:09d})'
+
+
+def truncation_note(reader):
+    """Why a bag counts as incomplete, or '' if it is complete.
+
+    A bag is incomplete when its storage file is truncated or its ``metadata.yaml`` is
+    missing, provisional or stale.
+    """
+    notes = []
+    if reader.truncated:
+        notes.append(reader.truncation_reason)
+    if reader.metadata_status == 'missing' and reader.path.is_dir():
+        notes.append('metadata.yaml is missing')
+    elif reader.metadata_status == 'provisional':
+        notes.append('metadata.yaml is provisional: the recording was not closed')
+    elif reader.metadata_status == 'stale':
+        notes.append(
+            f'metadata.yaml lists {reader.metadata.get("message_count")} messages, the storage '
+            f'file holds {reader.message_count}')
+    return '; '.join(notes)
+
+
+def bag_summary(path):
+    """Summarize a bag like ``ros2 bag info``.
+
+    Parameters
+    ----------
+    path : path-like
+        Bag directory or ``.mcap`` file.
+
+    Returns
+    -------
+    dict
+        ``files``, ``bag_size_bytes``, ``storage_id``, ``ros_distro``, ``duration_ns``,
+        ``start_ns``, ``end_ns``, ``message_count``, ``topics`` (list of ``name``,
+        ``type``, ``count``, ``serialization_format``), ``truncated`` (bool: the storage
+        file is truncated or metadata.yaml is missing/provisional/stale),
+        ``truncation_reason``, ``metadata_status``, ``storage_truncated``.
+
+    Raises
+    ------
+    BagError
+        As :class:`his.bag.reader.BagReader`.
+    """
+    reader = BagReader(path)
+    note = truncation_note(reader)
+    distro = (reader.metadata or {}).get('ros_distro') or ROS_DISTRO
+    return {
+        'path': str(reader.path),
+        'files': [reader.storage_path.name],
+        'bag_size_bytes': bag_size_bytes(reader.path),
+        'storage_id': 'mcap',
+        'ros_distro': distro,
+        'duration_ns': reader.duration_ns,
+        'start_ns': reader.start_ns,
+        'end_ns': reader.end_ns,
+        'message_count': reader.message_count,
+        'topics': [
+            {'name': name, 'type': t.msgtype, 'count': t.count,
+             'serialization_format': t.serialization_format}
+            for name, t in reader.topics.items()
+        ],
+        'truncated': bool(note),
+        'truncation_reason': note,
+        'storage_truncated': reader.truncated,
+        'metadata_status': reader.metadata_status,
+    }
+
+
+def format_summary(summary):
+    """Render :func:`bag_summary` output as the text ``ros2 bag info`` prints."""
+    label = '{:<19}'.format
+    lines = [
+        label('Files:') + ', '.join(summary['files']),
+        label('Bag size:') + _human_size(summary['bag_size_bytes']),
+        label('Storage id:') + summary['storage_id'],
+        label('ROS Distro:') + summary['ros_distro'],
+        label('Duration:') + f'{summary["duration_ns"] / 1e9:.9f}s',
+        label('Start:') + _stamp(summary['start_ns']),
+        label('End:') + _stamp(summary['end_ns']),
+        label('Messages:') + str(summary['message_count']),
+    ]
+    topics = summary['topics']
+    if not topics:
+        lines.append(label('Topic information:'))
+    for i, t in enumerate(topics):
+        head = label('Topic information:') if i == 0 else label('')
+        lines.append(
+            f'{head}Topic: {t["name"]} | Type: {t["type"]} | Count: {t["count"]} | '
+            f'Serialization Format: {t["serialization_format"]}')
+    if summary['truncated']:
+        lines.append(label('Truncated:') + f'yes ({summary["truncation_reason"]})')
+    return '\n'.join(lines)
+
+
+def reindex(path):
+    """Rewrite ``metadata.yaml`` of a bag directory from its storage file.
+
+    Recovers a recording that was killed: the counts, times and topics (with QoS and
+    type hash from the MCAP channels) are those of the complete records in the file.
+
+    Parameters
+    ----------
+    path : path-like
+        Bag directory.
+
+    Returns
+    -------
+    dict
+        The metadata written (``rosbag2_bagfile_information`` mapping inside).
+
+    Raises
+    ------
+    BagError
+        If ``path`` is not a directory or its storage file cannot be read.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise BagError(f'reindex needs a bag directory; {path} is not one')
+    reader = BagReader(path)
+    topics = []
+    for name, t in reader.topics.items():
+        topics.append({
+            'name': name, 'type': t.msgtype, 'serialization_format': t.serialization_format,
+            'offered_qos_profiles': t.qos_yaml, 'type_description_hash': t.type_hash,
+            'message_count': t.count,
+            'start_ns': reader.start_ns if t.count else None,
+            'end_ns': reader.end_ns if t.count else None,
+        })
+    metadata = build_metadata(reader.storage_path.name, topics)
+    write_metadata(path, metadata)
+    return metadata

@@ -1,0 +1,329 @@
+"""Index of an MCAP storage file: from its summary, or by a sequential scan.
+
+A file whose recording was killed has no summary and no footer, and its last
+chunk may be cut short. :func:`index_storage` then walks the record framing
+(opcode, length) up to the last complete record, validates each chunk's CRC,
+and collects schemas, channels, message counts and the position of every chunk.
+The record parsing itself is the ``mcap`` library's.
+"""
+
+import heapq
+import io
+import struct
+import zlib
+from dataclasses import dataclass, field
+
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    Footer,
+    Header,
+    Message,
+    Metadata,
+    Schema,
+    Statistics,
+)
+from mcap.stream_reader import breakup_chunk
+
+from his.errors import BagError
+
+MAGIC = b'\x89MCAP0\r\n'
+_FRAME = struct.Struct('<BQ')
+_FOOTER_SIZE = _FRAME.size + 8 + 8 + 4
+_DECODE_ERRORS = (McapError, ValueError, struct.error, UnicodeDecodeError, zlib.error, EOFError,
+                  IndexError, KeyError, MemoryError)
+
+
+@dataclass(frozen=True)
+class Block:
+    """A group of messages that is read as a whole: a chunk or one loose message.
+
+    Attributes
+    ----------
+    offset : int
+        File offset of the record, bytes.
+    start_ns, end_ns : int
+        Log times of its first and last message, ns.
+    """
+
+    offset: int
+    start_ns: int
+    end_ns: int
+
+
+@dataclass
+class StorageIndex:
+    """What is known about one MCAP file (see :func:`index_storage`)."""
+
+    path: object
+    header: Header
+    schemas: dict = field(default_factory=dict)      # id -> mcap Schema
+    channels: dict = field(default_factory=dict)     # id -> mcap Channel
+    counts: dict = field(default_factory=dict)       # channel id -> messages
+    start_ns: int | None = None
+    end_ns: int | None = None
+    blocks: list = field(default_factory=list)
+    metadata: dict = field(default_factory=dict)     # name -> dict of str (complete files)
+    has_summary: bool = False
+    truncated: bool = False
+    truncation_reason: str = ''
+
+    @property
+    def message_count(self):
+        return sum(self.counts.values())
+
+
+def _parse(opcode, body):
+    stream = ReadDataStream(io.BytesIO(body))
+    parsers = {
+        Opcode.HEADER: Header.read, Opcode.SCHEMA: Schema.read, Opcode.CHANNEL: Channel.read,
+        Opcode.CHUNK: Chunk.read, Opcode.CHUNK_INDEX: ChunkIndex.read,
+        Opcode.STATISTICS: Statistics.read, Opcode.FOOTER: Footer.read,
+        Opcode.METADATA: Metadata.read,
+    }
+    if opcode == Opcode.MESSAGE:
+        return Message.read(stream, len(body))
+    parser = parsers.get(opcode)
+    return parser(stream) if parser else None
+
+
+def read_record(stream, offset):
+    """Read and parse the record at ``offset`` of an open binary file.
+
+    Returns
+    -------
+    tuple
+        ``(opcode, record)``; ``record`` is None for record types not parsed here.
+    """
+    stream.seek(offset)
+    frame = stream.read(_FRAME.size)
+    opcode, length = _FRAME.unpack(frame)
+    return opcode, _parse(opcode, stream.read(length))
+
+
+def block_messages(stream, block):
+    """Return the messages of a :class:`Block` as a list of mcap ``Message``, in file order."""
+    opcode, record = read_record(stream, block.offset)
+    if opcode == Opcode.MESSAGE:
+        return [record]
+    return [r for r in breakup_chunk(record, validate_crc=True) if isinstance(r, Message)]
+
+
+def _read_header(stream, path, size):
+    head = stream.read(len(MAGIC))
+    if head != MAGIC:
+        raise BagError(f'{path}: not an MCAP file (the first 8 bytes are not the MCAP magic)')
+    frame = stream.read(_FRAME.size)
+    if len(frame) < _FRAME.size:
+        raise BagError(f'{path}: corrupt MCAP header (file ends after the magic)')
+    opcode, length = _FRAME.unpack(frame)
+    if opcode != Opcode.HEADER or len(MAGIC) + _FRAME.size + length > size:
+        raise BagError(f'{path}: corrupt MCAP header record (opcode {opcode:#x}, length {length})')
+    try:
+        return _parse(opcode, stream.read(length))
+    except _DECODE_ERRORS as exc:
+        raise BagError(f'{path}: corrupt MCAP header record: {exc}') from None
+
+
+def _from_summary(stream, index, size):
+    """Fill ``index`` from the summary section; return False if it cannot be used."""
+    if size < len(MAGIC) * 2 + _FOOTER_SIZE:
+        return False
+    stream.seek(size - len(MAGIC))
+    if stream.read(len(MAGIC)) != MAGIC:
+        return False
+    footer_offset = size - len(MAGIC) - _FOOTER_SIZE
+    try:
+        opcode, footer = read_record(stream, footer_offset)
+    except _DECODE_ERRORS:
+        return False
+    if opcode != Opcode.FOOTER or not footer.summary_start:
+        return False
+    statistics, chunk_indexes, offset = None, [], footer.summary_start
+    try:
+        while offset < footer_offset:
+            stream.seek(offset)
+            opcode, length = _FRAME.unpack(stream.read(_FRAME.size))
+            record = _parse(opcode, stream.read(length))
+            offset += _FRAME.size + length
+            if opcode == Opcode.SCHEMA:
+                index.schemas[record.id] = record
+            elif opcode == Opcode.CHANNEL:
+                index.channels[record.id] = record
+            elif opcode == Opcode.STATISTICS:
+                statistics = record
+            elif opcode == Opcode.CHUNK_INDEX:
+                chunk_indexes.append(record)
+    except _DECODE_ERRORS:
+        return False
+    if statistics is None or (statistics.message_count and not chunk_indexes):
+        return False
+    index.counts = {cid: statistics.channel_message_counts.get(cid, 0) for cid in index.channels}
+    if statistics.message_count:
+        index.start_ns = statistics.message_start_time
+        index.end_ns = statistics.message_end_time
+    index.blocks = [Block(c.chunk_start_offset, c.message_start_time, c.message_end_time)
+                    for c in chunk_indexes]
+    index.has_summary = True
+    return True
+
+
+def _note_message(index, message):
+    index.counts[message.channel_id] = index.counts.get(message.channel_id, 0) + 1
+    t = message.log_time
+    index.start_ns = t if index.start_ns is None else min(index.start_ns, t)
+    index.end_ns = t if index.end_ns is None else max(index.end_ns, t)
+
+
+def _scan(stream, index, size):
+    """Walk the data section record by record up to the last complete record."""
+    offset = stream.tell()
+    complete = 0
+    while True:
+        if offset == size:
+            index.truncated = True
+            index.truncation_reason = (
+                f'file ends without summary and footer after {complete} complete records '
+                f'({len(index.blocks)} message blocks); the recording was not closed')
+            return
+        frame = stream.read(_FRAME.size)
+        if len(frame) < _FRAME.size:
+            break
+        opcode, length = _FRAME.unpack(frame)
+        if offset + _FRAME.size + length > size:
+            break
+        body = stream.read(length)
+        try:
+            record = _parse(opcode, body)
+            if opcode == Opcode.CHUNK:
+                records = breakup_chunk(record, validate_crc=True)
+        except _DECODE_ERRORS as exc:
+            index.truncated = True
+            index.truncation_reason = (
+                f'record at byte {offset} (opcode {opcode:#x}) is corrupt ({exc}); '
+                f'read {complete} records before it')
+            return
+        if opcode == Opcode.CHUNK:
+            messages = [r for r in records if isinstance(r, Message)]
+            for r in records:
+                if isinstance(r, Schema):
+                    index.schemas[r.id] = r
+                elif isinstance(r, Channel):
+                    index.channels.setdefault(r.id, r)
+                    index.counts.setdefault(r.id, 0)
+            for m in messages:
+                _note_message(index, m)
+            if messages:
+                index.blocks.append(Block(
+                    offset, min(m.log_time for m in messages),
+                    max(m.log_time for m in messages)))
+        elif opcode == Opcode.MESSAGE:
+            _note_message(index, record)
+            index.blocks.append(Block(offset, record.log_time, record.log_time))
+        elif opcode == Opcode.SCHEMA:
+            index.schemas[record.id] = record
+        elif opcode == Opcode.CHANNEL:
+            index.channels.setdefault(record.id, record)
+            index.counts.setdefault(record.id, 0)
+        elif opcode == Opcode.METADATA:
+            index.metadata[record.name] = dict(record.metadata)
+        elif opcode == Opcode.FOOTER:
+            if stream.read(len(MAGIC) + 1) != MAGIC:
+                index.truncated = True
+                index.truncation_reason = (
+                    f'footer at byte {offset} is not followed by exactly the closing magic')
+            return  # otherwise a complete file, only without a usable summary
+        complete += 1
+        offset += _FRAME.size + length
+    index.truncated = True
+    index.truncation_reason = (
+        f'file ends inside a record at byte {offset} of {size} (recording killed?); '
+        f'kept {complete} complete records ({len(index.blocks)} message blocks), '
+        f'dropped {size - offset} bytes')
+
+
+def index_storage(path):
+    """Index one MCAP file.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mcap`` file.
+
+    Returns
+    -------
+    StorageIndex
+        ``truncated`` is True (with a ``truncation_reason``) for a file that ends
+        without a footer or inside a record, or holds a corrupt chunk; what precedes the
+        damage is indexed.
+
+    Raises
+    ------
+    BagError
+        If the file cannot be opened, is not MCAP, or its header record is corrupt.
+    """
+    try:
+        stream = open(path, 'rb')
+    except OSError as exc:
+        raise BagError(f'{path}: cannot open storage file: {exc}') from None
+    with stream:
+        stream.seek(0, io.SEEK_END)
+        size = stream.tell()
+        stream.seek(0)
+        header = _read_header(stream, path, size)
+        data_start = stream.tell()
+        index = StorageIndex(path=path, header=header)
+        if not _from_summary(stream, index, size):
+            index = StorageIndex(path=path, header=header)
+            stream.seek(data_start)
+            _scan(stream, index, size)
+    index.blocks.sort(key=lambda b: (b.start_ns, b.offset))
+    return index
+
+
+def iter_messages(path, index, channel_ids=None, start_ns=None, stop_ns=None):
+    """Yield mcap ``Message`` records of the indexed file in log-time order.
+
+    Blocks are merged through a heap, so only the blocks that overlap in time are
+    held in memory. Messages with equal log times keep their file order.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mcap`` file.
+    index : StorageIndex
+    channel_ids : set of int, optional
+        Only these channels.
+    start_ns, stop_ns : int, optional
+        Half-open log-time window ``[start_ns, stop_ns)``, ns.
+    """
+    blocks = [b for b in index.blocks
+              if (start_ns is None or b.end_ns >= start_ns)
+              and (stop_ns is None or b.start_ns < stop_ns)]
+    heap, serial, i = [], 0, 0
+    with open(path, 'rb') as stream:
+        while True:
+            while i < len(blocks) and (not heap or blocks[i].start_ns <= heap[0][0]):
+                try:
+                    messages = block_messages(stream, blocks[i])
+                except _DECODE_ERRORS as exc:
+                    raise BagError(f'{path}: block at byte {blocks[i].offset}: {exc}') from None
+                for m in messages:
+                    if channel_ids is not None and m.channel_id not in channel_ids:
+                        continue
+                    if start_ns is not None and m.log_time < start_ns:
+                        continue
+                    if stop_ns is not None and m.log_time >= stop_ns:
+                        continue
+                    heapq.heappush(heap, (m.log_time, serial, m))
+                    serial += 1
+                i += 1
+            if not heap:
+                if i >= len(blocks):
+                    return
+                continue
+            yield heapq.heappop(heap)[2]

@@ -1,0 +1,380 @@
+"""Stack descriptions for ``his launch``: parsing, validation and node command lines.
+
+A stack file is YAML::
+
+    name: bump_demo                       # stack name
+    parameters: ../config/bump_demo.yaml  # optional ROS params file for every node
+    nodes:                                # started in this order, one process each
+      - name: plant
+        package: his_plant_node
+        executable: plant_node
+        ends_stack: true                  # all ends_stack nodes exit 0 -> stack stops
+        parameters: [../config/extra.yaml]
+        param_overrides: {duration_s: 5.0}
+        remappings: {/his/vehicle_state: /plant/state}
+        namespace: /sim
+        args: []
+        env: {}
+        stop_timeout_s: 5.0               # s, grace after SIGINT before SIGTERM
+        start_delay_s: 0.0                # s
+
+Paths are relative to the stack file. Executables are found as ``ros2 run``
+finds them: ``<prefix>/lib/<package>/<executable>`` for each prefix of
+``AMENT_PREFIX_PATH``.
+"""
+
+import dataclasses
+import os
+import re
+from pathlib import Path
+
+import yaml
+
+from his.errors import StackError
+
+STACK_KEYS = ('name', 'parameters', 'nodes')
+NODE_KEYS = (
+    'name', 'package', 'executable', 'ends_stack', 'parameters', 'param_overrides',
+    'remappings', 'namespace', 'args', 'env', 'stop_timeout_s', 'start_delay_s')
+#: s, the wait after SIGTERM before SIGKILL
+KILL_AFTER_TERM_S = 2.0
+
+_NODE_NAME_RE = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
+_NAMESPACE_RE = re.compile(r'^/([A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*)?$')
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeSpec:
+    """One node of a stack (see the module docstring for the meaning of the fields).
+
+    ``parameters`` holds absolute paths; ``stop_timeout_s`` and ``start_delay_s`` are
+    in seconds.
+    """
+
+    name: str
+    package: str
+    executable: str
+    ends_stack: bool = False
+    parameters: tuple = ()
+    param_overrides: dict = dataclasses.field(default_factory=dict)
+    remappings: dict = dataclasses.field(default_factory=dict)
+    namespace: str | None = None
+    args: tuple = ()
+    env: dict = dataclasses.field(default_factory=dict)
+    stop_timeout_s: float = 5.0
+    start_delay_s: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Stack:
+    """A validated stack description.
+
+    Attributes
+    ----------
+    name : str
+    path : pathlib.Path or None
+        The stack file.
+    parameters : pathlib.Path or None
+        Params file passed to every node.
+    nodes : tuple of NodeSpec
+        In start (and stop) order.
+    """
+
+    name: str
+    path: Path | None
+    parameters: Path | None
+    nodes: tuple
+
+    def node(self, name):
+        """Return the node called ``name``; StackError if there is none."""
+        for node in self.nodes:
+            if node.name == name:
+                return node
+        raise StackError(
+            f'stack {self.name!r} has no node {name!r}; nodes: {[n.name for n in self.nodes]}')
+
+
+def _where(source, index=None, key=None):
+    where = str(source)
+    if index is not None:
+        where += f': nodes[{index}]'
+    if key is not None:
+        where += f'.{key}'
+    return where
+
+
+def _param_file(value, base_dir, where):
+    if not isinstance(value, str) or not value:
+        raise StackError(f'{where}: expected a params file path (string), got {value!r}')
+    path = Path(value)
+    if not path.is_absolute():
+        path = base_dir / path
+    path = path.resolve()
+    if not path.is_file():
+        raise StackError(f'{where}: params file {value!r} does not exist (looked for {path})')
+    return path
+
+
+def _mapping(value, where, value_types):
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise StackError(f'{where}: expected a mapping, got {type(value).__name__}')
+    for key, item in value.items():
+        if not isinstance(key, str) or not key:
+            raise StackError(f'{where}: key {key!r} is not a non-empty string')
+        if not isinstance(item, value_types):
+            raise StackError(
+                f'{where}.{key}: expected {" or ".join(t.__name__ for t in value_types)}, '
+                f'got {item!r}')
+    return dict(value)
+
+
+def _seconds(value, where, default):
+    if value is None:
+        return default
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
+        raise StackError(f'{where}: expected a non-negative number of seconds, got {value!r}')
+    return float(value)
+
+
+def _node(raw, index, base_dir, source):
+    where = _where(source, index)
+    if not isinstance(raw, dict):
+        raise StackError(f'{where}: expected a mapping with keys {NODE_KEYS}, got {raw!r}')
+    unknown = [k for k in raw if k not in NODE_KEYS]
+    if unknown:
+        raise StackError(f'{where}: unknown key(s) {unknown}; expected only {NODE_KEYS}')
+    for key in ('name', 'package', 'executable'):
+        value = raw.get(key)
+        if not isinstance(value, str) or not value:
+            raise StackError(f'{_where(source, index, key)}: required, expected a non-empty '
+                             f'string, got {value!r}')
+    if not _NODE_NAME_RE.match(raw['name']):
+        raise StackError(f'{_where(source, index, "name")}: {raw["name"]!r} is not a valid ROS '
+                         f'node name (letters, digits, underscores; not starting with a digit)')
+    ends_stack = raw.get('ends_stack', False)
+    if not isinstance(ends_stack, bool):
+        raise StackError(f'{_where(source, index, "ends_stack")}: expected true or false, '
+                         f'got {ends_stack!r}')
+    params = raw.get('parameters') or []
+    if isinstance(params, str):
+        params = [params]
+    if not isinstance(params, list):
+        raise StackError(f'{_where(source, index, "parameters")}: expected a list of paths')
+    params = tuple(_param_file(p, base_dir, _where(source, index, 'parameters')) for p in params)
+    namespace = raw.get('namespace')
+    if namespace is not None and (not isinstance(namespace, str)
+                                  or not _NAMESPACE_RE.match(namespace)):
+        raise StackError(f'{_where(source, index, "namespace")}: expected an absolute ROS '
+                         f'namespace such as /sim, got {namespace!r}')
+    args = raw.get('args') or []
+    if not isinstance(args, list) or not all(isinstance(a, (str, int, float)) for a in args):
+        raise StackError(f'{_where(source, index, "args")}: expected a list of strings')
+    scalar = (str, int, float, bool)
+    env = _mapping(raw.get('env'), _where(source, index, 'env'), scalar)
+    return NodeSpec(
+        name=raw['name'], package=raw['package'], executable=raw['executable'],
+        ends_stack=ends_stack, parameters=params,
+        param_overrides=_mapping(raw.get('param_overrides'),
+                                 _where(source, index, 'param_overrides'), scalar + (list,)),
+        remappings=_mapping(raw.get('remappings'), _where(source, index, 'remappings'), (str,)),
+        namespace=namespace, args=tuple(str(a) for a in args),
+        env={k: _env_value(v) for k, v in env.items()},
+        stop_timeout_s=_seconds(raw.get('stop_timeout_s'),
+                                _where(source, index, 'stop_timeout_s'), 5.0),
+        start_delay_s=_seconds(raw.get('start_delay_s'),
+                               _where(source, index, 'start_delay_s'), 0.0),
+    )
+
+
+def _env_value(value):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return str(value)
+
+
+def parse_stack(data, base_dir, source='<stack>', path=None):
+    """Validate a parsed stack mapping.
+
+    Parameters
+    ----------
+    data : dict
+        The YAML content.
+    base_dir : path-like
+        Directory that relative paths are resolved against.
+    source : str
+        Name used in error messages.
+    path : path-like, optional
+        The stack file, kept in :attr:`Stack.path`.
+
+    Returns
+    -------
+    Stack
+
+    Raises
+    ------
+    StackError
+        On unknown keys, missing name/package/executable, duplicate node names,
+        non-existent params files or values of the wrong type.
+    """
+    base_dir = Path(base_dir)
+    if not isinstance(data, dict):
+        raise StackError(f'{source}: expected a mapping with keys {STACK_KEYS}')
+    unknown = [k for k in data if k not in STACK_KEYS]
+    if unknown:
+        raise StackError(f'{source}: unknown key(s) {unknown}; expected only {STACK_KEYS}')
+    name = data.get('name')
+    if not isinstance(name, str) or not name:
+        raise StackError(f'{source}: name: required, expected a non-empty string, got {name!r}')
+    params = data.get('parameters')
+    params = None if params is None else _param_file(params, base_dir, f'{source}: parameters')
+    raw_nodes = data.get('nodes')
+    if not isinstance(raw_nodes, list) or not raw_nodes:
+        raise StackError(f'{source}: nodes: required, expected a non-empty list of nodes')
+    nodes = tuple(_node(raw, i, base_dir, source) for i, raw in enumerate(raw_nodes))
+    seen = set()
+    for i, node in enumerate(nodes):
+        if node.name in seen:
+            raise StackError(f'{_where(source, i, "name")}: duplicate node name {node.name!r}; '
+                             f'expected every node name once')
+        seen.add(node.name)
+    return Stack(name=name, path=None if path is None else Path(path), parameters=params,
+                 nodes=nodes)
+
+
+def load_stack(path):
+    """Read and validate a stack file.
+
+    Parameters
+    ----------
+    path : path-like
+        The stack YAML file.
+
+    Returns
+    -------
+    Stack
+
+    Raises
+    ------
+    StackError
+        If the file cannot be read, is not YAML, or fails validation (see
+        :func:`parse_stack`).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except OSError as exc:
+        raise StackError(f'stack file {path}: cannot be read: {exc}') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise StackError(f'stack file {path}: not valid YAML: {exc}') from None
+    return parse_stack(data, path.resolve().parent, str(path), path=path.resolve())
+
+
+def apply_overrides(stack, overrides):
+    """Return a copy of ``stack`` with ``NODE.PARAM=VALUE`` parameter overrides applied.
+
+    Parameters
+    ----------
+    stack : Stack
+    overrides : iterable of str or dict
+        ``'NODE.PARAM=VALUE'`` strings (as ``his launch --set`` takes them), or a mapping
+        ``{node: {param: value}}``. ``VALUE`` is passed on as text; ROS parses it as YAML.
+
+    Raises
+    ------
+    StackError
+        If an override is malformed or names an unknown node.
+    """
+    if not overrides:
+        return stack
+    if isinstance(overrides, dict):
+        items = [(n, p, v) for n, params in overrides.items() for p, v in params.items()]
+    else:
+        items = []
+        for text in overrides:
+            target, sep, value = str(text).partition('=')
+            node_name, dot, param = target.partition('.')
+            if not sep or not dot or not node_name or not param:
+                raise StackError(f'--set {text!r}: expected NODE.PARAM=VALUE')
+            items.append((node_name, param, value))
+    nodes = {n.name: n for n in stack.nodes}
+    for node_name, param, value in items:
+        node = nodes[stack.node(node_name).name]  # StackError for an unknown node
+        nodes[node_name] = dataclasses.replace(
+            node, param_overrides={**node.param_overrides, param: value})
+    return dataclasses.replace(stack, nodes=tuple(nodes[n.name] for n in stack.nodes))
+
+
+def ament_prefixes():
+    """Install prefixes of ``AMENT_PREFIX_PATH``, in order."""
+    return [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+
+
+def resolve_executable(package, executable, prefixes=None):
+    """Find a node executable the way ``ros2 run`` does.
+
+    Parameters
+    ----------
+    package, executable : str
+    prefixes : list of path-like, optional
+        Default: :func:`ament_prefixes`.
+
+    Returns
+    -------
+    pathlib.Path
+        The first executable ``<prefix>/lib/<package>/<executable>``.
+
+    Raises
+    ------
+    StackError
+        Naming the package, the executable and the prefixes searched.
+    """
+    prefixes = ament_prefixes() if prefixes is None else list(prefixes)
+    for prefix in prefixes:
+        candidate = Path(prefix) / 'lib' / package / executable
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    searched = ', '.join(str(p) for p in prefixes) or '(none: AMENT_PREFIX_PATH is empty)'
+    raise StackError(
+        f'executable {executable!r} of package {package!r} not found as '
+        f'<prefix>/lib/{package}/{executable} in the prefixes searched: {searched}')
+
+
+def format_param_value(value):
+    """Render a parameter value for ``-p name:=value`` (YAML scalar or flow list)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(format_param_value(v) for v in value) + ']'
+    return str(value)
+
+
+def node_command(stack, node, prefixes=None):
+    """Compose a node's command line.
+
+    Returns
+    -------
+    list of str
+        ``[executable, *args, '--ros-args', '-r', '__node:=NAME', ['-r', '__ns:=NS'],
+        '--params-file', STACK_PARAMS, '--params-file', NODE_PARAMS..., '-p', 'k:=v'...,
+        '-r', 'from:=to'...]``.
+
+    Raises
+    ------
+    StackError
+        If the executable cannot be found.
+    """
+    argv = [str(resolve_executable(node.package, node.executable, prefixes)), *node.args,
+            '--ros-args', '-r', f'__node:={node.name}']
+    if node.namespace:
+        argv += ['-r', f'__ns:={node.namespace}']
+    for params in ((stack.parameters,) if stack.parameters else ()) + node.parameters:
+        argv += ['--params-file', str(params)]
+    for key, value in node.param_overrides.items():
+        argv += ['-p', f'{key}:={format_param_value(value)}']
+    for src, dst in node.remappings.items():
+        argv += ['-r', f'{src}:={dst}']
+    return argv
