@@ -12,6 +12,7 @@ from collections import deque
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from his.errors import ParameterError
 from his.mem import MotionModeEnergy
@@ -61,8 +62,8 @@ class MemNode(Node):
         self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
                         if p['lockstep_ack'] else None)
         self.sub = self.create_subscription(
-            VehicleState, p['input_topic'], self.on_state, qos.READER_PROFILES[p['qos']],
-            event_callbacks=qos.mismatch_callbacks(self, self.diag, p['input_topic'],
+            VehicleState, p['input_topic'], self.on_raw_state, qos.READER_PROFILES[p['qos']],
+            raw=True, event_callbacks=qos.mismatch_callbacks(self, self.diag, p['input_topic'],
                                                    'subscription'))
         self.last_stamp = None
         self.last_index = None
@@ -77,18 +78,29 @@ class MemNode(Node):
         self.diag.count(f'dropped_{reason}', warn=(
             f'dropped VehicleState sample {msg.sample_index}: {reason.replace("_", " ")}'))
 
-    def on_state(self, msg):
+    def on_raw_state(self, data):
+        """Deserialize here, so a corrupt payload is counted instead of vanishing."""
         t0 = time.perf_counter()
         self.diag.count('received')
+        try:
+            msg = deserialize_message(data, VehicleState)
+        except Exception as exc:  # noqa: BLE001 - any decode failure is a dropped sample
+            self.diag.count('dropped_corrupt', warn=f'dropped an undecodable VehicleState '
+                            f'({len(data)} bytes): {exc}')
+            return
+        self.on_state(msg, t0)
+
+    def on_state(self, msg, t0=None):
+        t0 = time.perf_counter() if t0 is None else t0
         X, zg = state_arrays(msg)
         if X is None:
             return self._drop(zg, msg)
         ns = stamp_ns(msg.header.stamp)
-        if self.last_stamp is not None and ns <= self.last_stamp:
-            return self._drop('out_of_order', msg)
         max_age = self.p['max_age_s']
         if max_age > 0 and self.get_clock().now().nanoseconds - ns > max_age * 1e9:
             return self._drop('stale', msg)
+        if self.last_stamp is not None and ns <= self.last_stamp:
+            return self._drop('out_of_order', msg)
         if self.last_index is not None and msg.sample_index != self.last_index + 1:
             self.diag.count('sample_gaps', warn=(
                 f'sample index jumped from {self.last_index} to {msg.sample_index}'))

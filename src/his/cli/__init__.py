@@ -10,7 +10,7 @@ import importlib
 import sys
 
 # Sub-command modules, in the order they are listed by ``his --help``.
-COMMANDS = ('modes', 'launch', 'bag')
+COMMANDS = ('modes', 'launch', 'bag', 'report')
 
 
 def build_parser():

@@ -1,0 +1,5 @@
+import sys
+
+from his.cli import main
+
+sys.exit(main())

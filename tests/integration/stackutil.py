@@ -1,0 +1,49 @@
+"""Integration tests: real node processes over DDS, real bags.
+
+Each test module gets its own ROS_DOMAIN_ID and localhost-only discovery, so parallel
+runs on one machine (or a benchmark running beside the tests) do not see each other.
+"""
+
+import os
+import random
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _require(exe):
+    path = shutil.which(exe)
+    if path is None:
+        pytest.fail(f'{exe} not on PATH: run the tests through `make test` (source env.sh)')
+    return path
+
+
+@pytest.fixture(scope='module')
+def ros_env():
+    """Environment for node processes: the sourced workspace plus an isolated domain."""
+    for exe in ('his', 'plant_node', 'mem_node', 'recorder'):
+        _require(exe)
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(random.Random(os.getpid() + id(env)).randrange(30, 100))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+@pytest.fixture()
+def in_domain(ros_env, monkeypatch):
+    """Make rclpy in this test process join the same isolated domain."""
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        monkeypatch.setenv(key, ros_env[key])
+    return ros_env
+
+
+def run_his(args, env, timeout=120):
+    """Run the ``his`` CLI as a subprocess and return the CompletedProcess."""
+    return subprocess.run([sys.executable, '-m', 'his.cli', *args], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=timeout, check=False)
