@@ -14,7 +14,7 @@ setup(
     zip_safe=False,
     maintainer='HIS maintainers',
     maintainer_email='his-maintainers@example.com',
-    description='Simulated vehicle plant node: integrates a linear vehicle model on a road and publishes VehicleState, SuspensionMeasurement and /clock.',
+    description='Simulated vehicle plant node (VehicleState, SuspensionMeasurement, /clock).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -11,6 +11,9 @@ import time
 from collections import deque
 
 import numpy as np
+from his_ros.convert import fill_mode_energy, stamp_ns, state_arrays
+from his_ros.diagnostics import NodeDiagnostics
+from his_ros.params import Param, declare
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
@@ -20,9 +23,6 @@ from his.models import build_model
 from his.params import load_vehicle
 from his_msgs.msg import ModeEnergy, StepAck, VehicleState
 from his_ros import qos
-from his_ros.convert import fill_mode_energy, stamp_ns, state_arrays
-from his_ros.diagnostics import NodeDiagnostics
-from his_ros.params import Param, declare
 
 SPECS = (
     Param('vehicle', 'suv_table3_2', str, 'vehicle parameter set: shipped name or YAML path'),
@@ -32,7 +32,8 @@ SPECS = (
           min=0.0),
     Param('max_age_s', 0.5, float, 'drop states older than this against the node clock (s); '
           '0 disables', min=0.0, max=3600.0),
-    Param('qos', 'lockstep', str, 'QoS of the state/energy topics', choices=('lockstep', 'sensor')),
+    Param('qos', 'lockstep', str, 'QoS of the state/energy topics',
+          choices=('lockstep', 'sensor')),
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each sample (lock-step)'),
     Param('input_topic', '/his/vehicle_state', str, 'VehicleState topic'),
     Param('output_topic', '/his/mode_energy', str, 'ModeEnergy topic'),
@@ -58,7 +59,8 @@ class MemNode(Node):
         self.diag.set_value('vehicle', vehicle.name)
         self.pub = self.create_publisher(
             ModeEnergy, p['output_topic'], qos.PROFILES[p['qos']],
-            event_callbacks=qos.mismatch_callbacks(self, self.diag, p['output_topic'], 'publisher'))
+            event_callbacks=qos.mismatch_callbacks(self, self.diag, p['output_topic'],
+                                                   'publisher'))
         self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
                         if p['lockstep_ack'] else None)
         self.sub = self.create_subscription(
@@ -111,7 +113,8 @@ class MemNode(Node):
         self.diag.count('published')
         self.latency_us.append((time.perf_counter() - t0) * 1e6)
         if self.ack_pub is not None:
-            self.ack_pub.publish(StepAck(header=msg.header, node_name=self.get_fully_qualified_name(),
+            self.ack_pub.publish(StepAck(header=msg.header,
+                                         node_name=self.get_fully_qualified_name(),
                                          sample_index=msg.sample_index))
 
     def _report_latency(self):

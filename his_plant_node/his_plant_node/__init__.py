@@ -1,1 +1,5 @@
-"""Simulated vehicle plant node: integrates a linear vehicle model on a road and publishes VehicleState, SuspensionMeasurement and /clock."""
+"""Simulated vehicle plant node.
+
+Integrates a linear vehicle model on a road and publishes VehicleState,
+SuspensionMeasurement and /clock.
+"""

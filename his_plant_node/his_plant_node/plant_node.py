@@ -14,6 +14,9 @@ The run ends after ``duration_s`` (then the node exits 0) or on SIGINT.
 
 import time
 
+from his_ros.convert import fill_measurement, fill_state, ns_to_stamp
+from his_ros.diagnostics import NodeDiagnostics
+from his_ros.params import Param, declare, group
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -26,9 +29,6 @@ from his.road import road_from_config
 from his.sim import LinearPlant
 from his_msgs.msg import RunStatus, StepAck, SuspensionMeasurement, VehicleState
 from his_ros import qos
-from his_ros.convert import fill_measurement, fill_state, ns_to_stamp
-from his_ros.diagnostics import NodeDiagnostics
-from his_ros.params import Param, declare, group
 
 SPECS = (
     Param('vehicle', 'suv_table3_2', str, 'vehicle parameter set: shipped name or YAML path'),
@@ -56,7 +56,8 @@ SPECS = (
           max=70.0),
     Param('road.start_m', 1.0, float, 'distance from the front axle to the bump at t = 0 (m)',
           min=0.0, max=1000.0),
-    Param('road.track', 'both', str, 'wheels that meet the bump', choices=('left', 'right', 'both')),
+    Param('road.track', 'both', str, 'wheels that meet the bump',
+          choices=('left', 'right', 'both')),
     Param('road.amplitude_m', [0.0, 0.0, 0.0, 0.0], 'float[]', 'sine amplitude per wheel '
           'FL FR RL RR (m), eq 3.18', min=-0.2, max=0.2),
     Param('road.frequency_hz', 1.0, float, 'sine frequency (Hz)', min=0.0, max=100.0),

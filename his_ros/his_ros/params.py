@@ -8,7 +8,11 @@ read-only), so ``ros2 param describe`` documents it. Values arriving later throu
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import (
-    FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult,
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
 )
 
 _TYPES = {

@@ -14,7 +14,11 @@ to acknowledge each sample, so nothing is overwritten before it is read.
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import (
-    DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data,
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
 )
 
 LOCKSTEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -39,7 +43,8 @@ READER_PROFILES = {'lockstep': LOCKSTEP_READER, 'sensor': SENSOR}
 def qos_to_dict(qos):
     """A QoS profile as rosbag2 writes it into ``offered_qos_profiles``."""
     def dur(d):
-        return {'sec': int(d.nanoseconds // 1_000_000_000), 'nsec': int(d.nanoseconds % 1_000_000_000)}
+        sec, nsec = divmod(int(d.nanoseconds), 1_000_000_000)
+        return {'sec': sec, 'nsec': nsec}
     return {
         'history': int(qos.history), 'depth': int(qos.depth),
         'reliability': int(qos.reliability), 'durability': int(qos.durability),

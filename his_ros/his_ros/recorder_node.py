@@ -65,7 +65,8 @@ class RecorderNode(Node):
         self.diag.set_value('bag_path', p['bag_path'])
         self.pending = {}
         self.ack_topic = p['lockstep_ack_topic']
-        self.ack_pub = self.create_publisher(StepAck, '/his/step_ack', qos.ACK) if self.ack_topic else None
+        self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
+                        if self.ack_topic else None)
         self.subs = {}
         for entry in wanted:
             topic, _, msgtype = entry.partition('=')
@@ -89,7 +90,8 @@ class RecorderNode(Node):
             cls = _message_class(msgtype)
             msgdef = full_definition(msgtype)
         except (ValueError, ImportError, AttributeError) as exc:
-            raise ParameterError(f'recorder: cannot record {topic} as {msgtype!r}: {exc}') from None
+            raise ParameterError(
+                f'recorder: cannot record {topic} as {msgtype!r}: {exc}') from None
         self.writer.add_topic(topic, msgtype, msgdef, offered_qos_profiles=self._offered(topic))
 
         acking = topic == self.ack_topic
@@ -122,7 +124,8 @@ class RecorderNode(Node):
                and time.monotonic() - start < self.p['drain_timeout_s']):
             executor.spin_once(timeout_sec=0.02)
         self.writer.close()
-        self.get_logger().info(f'closed {self.p["bag_path"]}: {self.writer.message_count} messages')
+        self.get_logger().info(
+            f'closed {self.p["bag_path"]}: {self.writer.message_count} messages')
 
 
 def main(args=None):

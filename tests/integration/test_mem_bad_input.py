@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from his_ros.convert import ns_to_stamp
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import serialize_message
 
@@ -21,7 +22,6 @@ from his.models import build_model
 from his.params import load_vehicle
 from his_msgs.msg import ModeEnergy, VehicleState
 from his_ros import qos
-from his_ros.convert import ns_to_stamp
 
 
 @pytest.fixture()
@@ -92,7 +92,8 @@ def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
         raw = serialize_message(good6)
         pub.publish(raw[:20])
         pub.publish(good6)
-        assert _spin_until(node, lambda: 6 in got, 20), f'no output for the last good state: {got.keys()}'
+        assert _spin_until(node, lambda: 6 in got, 20), \
+            f'no output for the last good state: {got.keys()}'
         assert sorted(got) == [0, 4, 6]
         mem = MotionModeEnergy(build_model(load_vehicle('suv_table3_2')))
         for msg in (good0, good4, good6):

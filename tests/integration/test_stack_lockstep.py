@@ -12,14 +12,13 @@ import numpy as np
 import pytest
 import yaml
 from rosbags.highlevel import AnyReader
+from stackutil import REPO, run_his
 
 from his.mem import MotionModeEnergy
 from his.models import build_model
 from his.params import load_vehicle
 from his.road import road_from_config
 from his.sim import simulate
-
-from stackutil import REPO, run_his
 
 DURATION_S = 1.5
 STACK = REPO / 'stacks' / 'bump_demo.yaml'

@@ -16,7 +16,8 @@ def _modes(args):
     print(f'{vehicle.name} ({vehicle.source})')
     print(f'{"#":>2} {"mode":<13} {"f_n (Hz)":>9} {"zeta":>6}  shape (largest entry = 1)')
     for row in table:
-        shape = ' '.join(f'{dof}={re:+.2f}{im:+.2f}j' for dof, (re, im) in row['mode_shape'].items())
+        shape = ' '.join(f'{dof}={re:+.2f}{im:+.2f}j'
+                         for dof, (re, im) in row['mode_shape'].items())
         print(f'{row["index"]:>2} {row["name"]:<13} {row["frequency_hz"]:>9.2f} '
               f'{row["damping_ratio"]:>6.2f}  {shape}')
     return 0

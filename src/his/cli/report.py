@@ -56,7 +56,7 @@ def read_mode_energy(path, topic='/his/mode_energy'):
             for _, _, msg in reader.decoded(topics=[topic])]
     if not rows:
         raise BagError(f'{path}: topic {topic} holds no messages')
-    t, energy, total, dom = zip(*rows)
+    t, energy, total, dom = zip(*rows, strict=True)
     return (np.array(t), np.array(energy), np.array(total), np.array(dom), reader.truncated)
 
 
@@ -64,7 +64,8 @@ def _report(args):
     from his.mem import MODE_NAMES
     t, energy, total, dom, truncated = read_mode_energy(args.bag, args.topic)
     peak = energy.max(axis=0)
-    seq = dominant_sequence(t, dom, total, min_run_s=args.min_run_s, min_energy_j=args.min_energy_j)
+    seq = dominant_sequence(t, dom, total, min_run_s=args.min_run_s,
+                            min_energy_j=args.min_energy_j)
     out = {
         'bag': str(args.bag), 'samples': int(len(t)), 'truncated': bool(truncated),
         'peak_energy_J': {MODE_NAMES[i]: float(peak[i]) for i in range(len(MODE_NAMES))},
@@ -95,7 +96,7 @@ def register(subparsers):
     """Add the ``demo-report`` command."""
     parser = subparsers.add_parser(
         'demo-report', help='peak mode energies and dominant-mode sequence read from a bag',
-        description='Read the ModeEnergy messages of a recorded run and print each mode\'s '
+        description="Read the ModeEnergy messages of a recorded run and print each mode's "
                     'peak energy and the sequence of dominating modes.')
     parser.add_argument('bag', help='bag directory')
     parser.add_argument('--topic', default='/his/mode_energy')

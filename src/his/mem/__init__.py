@@ -3,8 +3,14 @@
 from his.mem.energy import MemResult, MotionModeEnergy
 from his.mem.modal import ModalAnalysis, modal_analysis
 from his.mem.modes import (
-    ENERGY_CLASS_NAMES, EXT_MOTION, MODE_NAMES, NO_DOMINANT_MODE, NUM_MODES, VIB_MOTION,
-    VIBRATION, mode_index,
+    ENERGY_CLASS_NAMES,
+    EXT_MOTION,
+    MODE_NAMES,
+    NO_DOMINANT_MODE,
+    NUM_MODES,
+    VIB_MOTION,
+    VIBRATION,
+    mode_index,
 )
 
 __all__ = ['ENERGY_CLASS_NAMES', 'EXT_MOTION', 'MODE_NAMES', 'MemResult', 'ModalAnalysis',

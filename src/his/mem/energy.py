@@ -30,7 +30,14 @@ import numpy as np
 
 from his.errors import DimensionError, ParameterError
 from his.mem.modal import modal_analysis
-from his.mem.modes import EXT_MOTION, NO_DOMINANT_MODE, NUM_MODES, VIB_MOTION, VIBRATION, mode_index
+from his.mem.modes import (
+    EXT_MOTION,
+    NO_DOMINANT_MODE,
+    NUM_MODES,
+    VIB_MOTION,
+    VIBRATION,
+    mode_index,
+)
 
 #: Default class thresholds (J), Table 3.1 leaves them to the user. alpha: a body roll of
 #: about 2 deg stores ~15-20 J in the Table 3.2 SUV; beta: ~1 kJ is the roll energy at which
@@ -195,7 +202,7 @@ class MotionModeEnergy:
         return X, x_g, single
 
     def mode_state(self, name, amplitude=1.0, phase=0.0):
-        """State of a free vibration purely in one mode, ``2 Re(a e^{i phase} v_i)``, shape (2n,)."""
+        """State of a free vibration purely in one mode, ``Re(a e^{i phase} v_i)``, shape (2n,)."""
         col = self.modes.column_of(name)
         if col is None:
             raise ParameterError(f'model {self.model.name} has no mode {name!r}')

@@ -94,7 +94,7 @@ class ModalAnalysis:
                 'body_share': float(self.body_share[col]),
                 'pattern_similarity': float(self.similarity[col]),
                 'mode_shape': {dof: [float(v.real), float(v.imag)]
-                               for dof, v in zip(self.model.dof_names, shape)},
+                               for dof, v in zip(self.model.dof_names, shape, strict=True)},
             })
         return rows
 
@@ -127,7 +127,7 @@ def _similarity(patterns, motion):
 def _assign(group, names, score, cols):
     rows, picked = linear_sum_assignment(-score)
     out = {}
-    for r, c in zip(rows, picked):
+    for r, c in zip(rows, picked, strict=True):
         out[cols[c]] = (mode_index(mode_of(group, names[r])), score[r, c])
     return out
 

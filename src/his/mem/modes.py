@@ -31,7 +31,8 @@ def mode_index(name):
     try:
         return MODE_NAMES.index(name)
     except ValueError:
-        raise ParameterError(f'unknown motion-mode {name!r}; expected one of {MODE_NAMES}') from None
+        raise ParameterError(
+            f'unknown motion-mode {name!r}; expected one of {MODE_NAMES}') from None
 
 
 def mode_of(group, pattern):

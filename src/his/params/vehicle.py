@@ -120,7 +120,8 @@ def vehicle_from_mapping(doc, origin='<mapping>'):
             raise ParameterError(f'{origin}: missing top-level key {key!r}')
     layout = doc['layout']
     if layout not in LAYOUTS:
-        raise ParameterError(f'{origin}: layout {layout!r} unknown; expected one of {list(LAYOUTS)}')
+        raise ParameterError(
+            f'{origin}: layout {layout!r} unknown; expected one of {list(LAYOUTS)}')
     params = doc['parameters']
     if not isinstance(params, dict):
         raise ParameterError(f'{origin}: parameters must be a mapping of key -> {{value, unit}}')
@@ -148,11 +149,13 @@ def _check(name, source, layout, raw, units, origin=None):
             continue
         if units is not None and units[key] != spec.unit:
             raise ParameterError(
-                f'{origin}: parameter {key!r} has unit {units[key]!r}; expected {spec.unit!r} (SI)')
+                f'{origin}: parameter {key!r} has unit {units[key]!r}; '
+                f'expected {spec.unit!r} (SI)')
         try:
             arr = np.asarray(raw[key], dtype=float)
         except (TypeError, ValueError):
-            raise ParameterError(f'{origin}: parameter {key!r} = {raw[key]!r} is not numeric') from None
+            raise ParameterError(
+                f'{origin}: parameter {key!r} = {raw[key]!r} is not numeric') from None
         if spec.per_wheel:
             if arr.ndim == 0:
                 arr = np.full(n_wheels, float(arr))
@@ -184,7 +187,8 @@ def _check_geometry(origin, layout, v):
         if key in v:
             lo, hi = HALF_TRACK_RANGE_M
             if not lo <= v[key] <= hi:
-                raise ParameterError(f'{origin}: half track {key} = {v[key]:g} m outside [{lo}, {hi}] m')
+                raise ParameterError(
+                    f'{origin}: half track {key} = {v[key]:g} m outside [{lo}, {hi}] m')
     if 'I_xz' in v and 'I_zz' in v and v['I_xz'] ** 2 >= v['I_xx'] * v['I_zz']:
         raise ParameterError(
             f'{origin}: I_xz = {v["I_xz"]:g} kg m^2 makes the inertia tensor indefinite; '

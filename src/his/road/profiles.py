@@ -200,4 +200,5 @@ def road_from_config(cfg, model, dt):
         phase = cfg.get('phase_rad') or None
         return SineRoad(amp, float(cfg.get('frequency_hz', 1.0)), phase,
                         cfg.get('noise_std_m', 0.0), dt=dt, seed=int(cfg.get('seed', 0)))
-    raise ParameterError(f"road type {kind!r} unknown; expected 'flat', 'bump', 'pothole' or 'sine'")
+    raise ParameterError(
+        f"road type {kind!r} unknown; expected 'flat', 'bump', 'pothole' or 'sine'")

@@ -63,7 +63,8 @@ class LinearPlant:
         n2 = 2 * model.n
         self.X = np.zeros(n2) if x0 is None else np.asarray(x0, dtype=float).copy()
         if self.X.shape != (n2,) or not np.all(np.isfinite(self.X)):
-            raise DimensionError(f'initial state x0 must be {n2} finite values, got {np.shape(x0)}')
+            raise DimensionError(
+                f'initial state x0 must be {n2} finite values, got {np.shape(x0)}')
         zg, _ = road(0.0)
         if np.shape(zg) != (model.n_wheels,):
             raise DimensionError(f'road gives {np.shape(zg)} elevations for a model with '
