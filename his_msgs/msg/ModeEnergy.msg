@@ -15,8 +15,8 @@ uint8 NO_DOMINANT_MODE=255
 
 # Energy classes of thesis Table 3.1 (thresholds alpha < beta, in J)
 uint8 VIBRATION=0             # e < alpha
-uint8 VIB_MOTION=1            # alpha <= e < beta
-uint8 EXT_MOTION=2            # e >= beta
+uint8 VIB_MOTION=1            # alpha <= e <= beta
+uint8 EXT_MOTION=2            # e > beta (Table 3.1: "> beta")
 
 std_msgs/Header header        # copied from the source VehicleState
 string model_id               # copied from the source VehicleState

@@ -284,9 +284,9 @@ class MotionModeEnergy:
                          dominant=dominant, energy_class=energy_class, mode_class=mode_class)
 
     def classify(self, energy):
-        """Table 3.1 class of energies (J): VIBRATION, VIB_MOTION or EXT_MOTION."""
+        """Table 3.1 class of energies (J): VIBRATION e < alpha, EXT_MOTION e > beta."""
         e = np.asarray(energy)
-        return np.where(e >= self.beta, EXT_MOTION,
+        return np.where(e > self.beta, EXT_MOTION,
                         np.where(e >= self.alpha, VIB_MOTION, VIBRATION)).astype(np.uint8)
 
     def mode_slot(self, name):

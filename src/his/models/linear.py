@@ -51,6 +51,9 @@ class LinearVehicleModel:
         Generalised force per metre of road elevation under each wheel (N/m): ``[0; K_t]``.
     K_s, C_s, K_t, M_u : ndarray, shape (n_w, n_w)
         Diagonal corner matrices of eq 3.6.
+    K_extra : ndarray, shape (n, n)
+        Stiffness beyond the corner springs, already included in K (the anti-roll
+        torsional spring of the roll-plane car); zero otherwise.
     """
 
     name: str
@@ -67,6 +70,7 @@ class LinearVehicleModel:
     C_s: np.ndarray
     K_t: np.ndarray
     M_u: np.ndarray
+    K_extra: np.ndarray
 
     @property
     def n_body(self):
@@ -133,7 +137,8 @@ class LinearVehicleModel:
         """Kinetic and spring energy of states, ``(0.5 q'^T M q', potential)`` (J).
 
         The potential energy is that of the suspension and tyre springs,
-        ``0.5 sum k_s (L^T x_m - x_u)^2 + 0.5 sum k_t (x_u - x_g)^2``.
+        ``0.5 sum k_s (L^T x_m - x_u)^2 + 0.5 sum k_t (x_u - x_g)^2`` plus that of
+        ``K_extra`` (anti-roll spring).
 
         Parameters
         ----------
@@ -152,10 +157,11 @@ class LinearVehicleModel:
         s = self.corner_deflection(q)
         tyre = q[..., self.n_body:] - xg
         pot = 0.5 * (s ** 2 @ np.diag(self.K_s) + tyre ** 2 @ np.diag(self.K_t))
+        pot = pot + 0.5 * np.einsum('...i,ij,...j->...', q, self.K_extra, q)
         return kin, pot
 
 
-def _assemble(name, params, body_dofs, inertia, wheel_x, wheel_y, extra_body_stiffness=None):
+def _assemble(name, params, body_dofs, inertia, wheel_x, wheel_y, extra_stiffness=None):
     rows = {'z_s': np.ones_like(wheel_x), 'theta': -wheel_x, 'phi': wheel_y}
     L = np.array([rows[d] for d in body_dofs])
     n_b, n_w = L.shape
@@ -176,13 +182,14 @@ def _assemble(name, params, body_dofs, inertia, wheel_x, wheel_y, extra_body_sti
 
     K = coupling(K_s, K_t)
     C = coupling(C_s, np.zeros_like(C_s))
-    if extra_body_stiffness is not None:
-        K[:n_b, :n_b] += extra_body_stiffness
+    K_extra = np.zeros((n, n)) if extra_stiffness is None else extra_stiffness
+    K = K + K_extra
     F_road = np.zeros((n, n_w))
     F_road[n_b:] = K_t
     return LinearVehicleModel(name=name, params=params, body_dofs=tuple(body_dofs),
                               wheel_x=wheel_x, wheel_y=wheel_y, L=L, M=M, C=C, K=K,
-                              F_road=F_road, K_s=K_s, C_s=C_s, K_t=K_t, M_u=M_u)
+                              F_road=F_road, K_s=K_s, C_s=C_s, K_t=K_t, M_u=M_u,
+                              K_extra=K_extra)
 
 
 def full_car_7dof(params):
@@ -204,11 +211,15 @@ def pitch_half_car(params):
 def roll_half_car(params):
     """4-DOF roll-plane half car (thesis eq 7.5), with the optional anti-roll k_tr (N m/rad).
 
-    Wheels left, right. Eq 7.5 prints ``2 l^2 k_s - k_u`` for the roll stiffness; an
-    anti-roll system adds stiffness, so k_tr enters with a plus sign here.
+    Wheels left, right. The anti-roll system is a torsional spring between the body and
+    the axle: its moment is ``k_tr (phi - (z_u1 - z_u2) / 2t)``, so a rigidly banked car
+    on a banked road leaves it unstretched like every other spring. Eq 7.5 prints
+    ``2 l^2 k_s - k_u`` and attaches k_u to the ground; an anti-roll system adds stiffness
+    relative to the wheels, hence the form used here.
     """
     t = params['t']
-    extra = np.diag([0.0, params.get('k_tr', 0.0)])
+    lever = np.array([0.0, 1.0, -0.5 / t, 0.5 / t])   # phi - (z_u1 - z_u2) / 2t
+    extra = params.get('k_tr', 0.0) * np.outer(lever, lever)
     return _assemble('roll_half_car', params, ('z_s', 'phi'),
                      [params['m_s'], params['I_xx']], np.zeros(2), np.array([t, -t]), extra)
 

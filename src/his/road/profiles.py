@@ -137,7 +137,11 @@ class SineRoad:
         self.amplitude = np.asarray(amplitude, dtype=float)
         n = self.amplitude.size
         self.phase = np.zeros(n) if phase is None else np.asarray(phase, dtype=float)
-        self.noise_std = np.broadcast_to(np.asarray(noise_std, dtype=float), (n,)).copy()
+        noise_std = np.asarray(noise_std, dtype=float)
+        if noise_std.ndim > 1 or noise_std.size not in (1, n):
+            raise ParameterError(
+                f'road noise_std_m needs 1 or {n} values, got {noise_std.tolist()}')
+        self.noise_std = np.broadcast_to(noise_std, (n,)).copy()
         if self.amplitude.ndim != 1 or self.phase.shape != (n,):
             raise ParameterError(f'road amplitude_m and phase_rad need one value per wheel; got '
                                  f'{self.amplitude.shape} and {self.phase.shape}')
