@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Run the MEM benchmarks one after the other (never concurrently: they share 2 cores).
+# Usage: bench/run_all.sh [--quick] [--json]
+#   --quick   latency bench for 10 s per phase instead of 60 s
+#   --json    each bench also prints one JSON line of figures
+# Benchmarks print PASS/FAIL against their targets; this script exits non-zero only if a
+# bench could not run.
+set -eu -o pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+duration=60
+extra=()
+for arg in "$@"; do
+    case "$arg" in
+        --quick) duration=10 ;;
+        --json) extra+=(--json) ;;
+        -h|--help) sed -n 2,7p "${BASH_SOURCE[0]}"; exit 0 ;;
+        *) echo "run_all.sh: unknown argument $arg (expected --quick, --json)" >&2; exit 2 ;;
+    esac
+done
+# shellcheck disable=SC1091
+source "$here/../env.sh"
+echo "== bench_mem_throughput"
+python "$here/bench_mem_throughput.py" "${extra[@]+"${extra[@]}"}"
+echo "== bench_mem_node_latency (--duration $duration)"
+python "$here/bench_mem_node_latency.py" --duration "$duration" "${extra[@]+"${extra[@]}"}"
