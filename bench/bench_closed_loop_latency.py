@@ -14,8 +14,14 @@ Phases, one after the other, each with fresh child processes:
    and executor: one Python DDS hop out and back, no work.
 2. ``realtime``: mem_node + valve_supervisor_node + hinf_controller_node (active_his,
    the shipped gains of ``his control design``); the bench publishes at 1 kHz on a paced
-   loop. Deadline misses: samples whose loop latency exceeds one period (1 ms) and exceeds
-   3 ms, or that never come back.
+   loop. The supervisor runs as in the real-time stack (``--supervisor-publish``, default
+   ``on_change``: a CircuitConfig when the valve command changes and every keepalive, not one
+   per sample), so the loop latency of sample k is the ServoCommand's, and the mode path
+   (state -> MEM -> supervisor -> CircuitConfig) is measured on every CircuitConfig that
+   arrives, against the state its ``sample_index`` names. With ``every_update`` the loop
+   latency is ``max(t_command_k, t_config_k) - t_publish_k``, as in lock-step. Deadline
+   misses: samples whose loop latency exceeds one period (1 ms) and exceeds 3 ms, or that
+   never come back.
 3. ``lockstep``: the same nodes with ``lockstep_ack``; the bench publishes sample k+1 only
    after the ServoCommand and CircuitConfig of sample k and the StepAck of every node for k
    arrived (as the plant's lock-step does), as fast as that allows. A miss is a sample not
@@ -79,15 +85,18 @@ def children_for(phase, a, env, logdir):
                                '-p', 'output_topic:=/bench/vehicle_state_echo',
                                '-p', f'executor:={a.executor}'], env, logdir)]
     ack = ['-p', f'lockstep_ack:={"true" if phase == "lockstep" else "false"}']
+    publish = 'every_update' if phase == 'lockstep' else a.supervisor_publish
     return [
         Child('mem', ['mem_node', '--ros-args', '-r', '__node:=mem', '-p', 'max_age_s:=0.0',
                       *common, *ack], env, logdir),
         Child('supervisor', ['valve_supervisor_node', '--ros-args', '-r', '__node:=supervisor',
                              '-p', 'update_on:=mode_energy', '-p', 'watchdog_s:=0.0',
+                             '-p', f'publish:={publish}',
                              '-p', 'input_timeout_s:=1.0', '-p', 'heartbeat_timeout_s:=2.0',
                              *common, *ack], env, logdir),
         Child('controller', ['hinf_controller_node', '--ros-args', '-r', '__node:=controller',
                              '-p', f'gains_file:={a.gains}', '-p', 'config_timeout_s:=1.0',
+                             '-p', f'max_age_s:={0.0 if phase == "lockstep" else a.max_age}',
                              *common, *ack], env, logdir),
     ]
 
@@ -109,6 +118,8 @@ def run_phase(phase, a, env, logdir, running):
     t_cmd = np.full(total, -1, dtype=np.int64)
     t_cfg = np.full(total, -1, dtype=np.int64)
     acks = {}
+    cfg_events = []                    # (arrival ns, sample_index) of every CircuitConfig
+    per_sample_cfg = lockstep or a.supervisor_publish == 'every_update'
     participants = ('/mem', '/supervisor', '/controller')
     node = rclpy.create_node(f'bench_closed_loop_{phase}')
     pub = node.create_publisher(VehicleState, '/his/vehicle_state', qos.PROFILES[a.qos])
@@ -130,10 +141,14 @@ def run_phase(phase, a, env, logdir, running):
                                          stamp_into(t_cmd), reader)]
         t_cfg = t_cmd
     else:
+        on_cfg_sample = stamp_into(t_cfg)
+
+        def on_cfg(msg):
+            cfg_events.append((time.perf_counter_ns(), msg.sample_index))
+            on_cfg_sample(msg)
         subs = [node.create_subscription(ServoCommand, '/his/servo_command', stamp_into(t_cmd),
                                          reader),
-                node.create_subscription(CircuitConfig, '/his/circuit_config',
-                                         stamp_into(t_cfg), reader)]
+                node.create_subscription(CircuitConfig, '/his/circuit_config', on_cfg, reader)]
 
         def on_ack(msg):
             if msg.sample_index >= acks.get(msg.node_name, -1):
@@ -196,7 +211,7 @@ def run_phase(phase, a, env, logdir, running):
                for k in kids}
         cpu['bench'] = round(100 * (cpu_s(os.getpid()) - cpu0['bench']) / ((t_end - t0) / 1e9))
         until = time.monotonic() + a.drain
-        while time.monotonic() < until and ((t_cmd < 0) | (t_cfg < 0)).any():
+        while time.monotonic() < until and ((t_cmd < 0) | ((t_cfg < 0) & per_sample_cfg)).any():
             time.sleep(0.05)
     finally:
         spinning.clear()
@@ -207,14 +222,25 @@ def run_phase(phase, a, env, logdir, running):
         executor.remove_node(node)
         node.destroy_node()
     meas = np.arange(total) >= n_warm
-    back = (t_cmd >= 0) & (t_cfg >= 0)
-    loop = np.maximum(t_cmd, t_cfg) - t_pub
+    if per_sample_cfg or phase == 'echo':
+        back = (t_cmd >= 0) & (t_cfg >= 0)
+        loop = np.maximum(t_cmd, t_cfg) - t_pub
+        cfg_ms = percentiles_ms((t_cfg - t_pub)[back & meas])
+        n_cfg = int((back & meas).sum())
+    else:                              # on_change: the mode path on every CircuitConfig
+        back = t_cmd >= 0
+        loop = t_cmd - t_pub
+        ev = np.array(cfg_events, dtype=np.int64).reshape(-1, 2)
+        ev = ev[(ev[:, 1] >= n_warm) & (ev[:, 1] < total)]
+        cfg_ms = percentiles_ms(ev[:, 0] - t_pub[ev[:, 1]])
+        n_cfg = len(ev)
     ok = back & meas
     out = {'phase': phase, 'samples': int(meas.sum()), 'returned': int(ok.sum()),
            'lost': int((meas & ~back).sum()),
            'loop_ms': percentiles_ms(loop[ok]),
            'command_ms': percentiles_ms((t_cmd - t_pub)[ok]),
-           'config_ms': percentiles_ms((t_cfg - t_pub)[ok]),
+           'config_ms': cfg_ms, 'configs': n_cfg,
+           'supervisor_publish': 'every_update' if per_sample_cfg else 'on_change',
            'rate_hz': float(meas.sum() / ((t_end - t_pub[n_warm]) / 1e9)),
            'exit_codes': codes, 'cpu_pct': cpu,
            'load_avg_1min': os.getloadavg()[0]}
@@ -232,7 +258,8 @@ def show(r):
             f'misses >1 period {r["misses_1_period"]}, >3 ms {r["misses_3ms"]}')
     print(f'{r["phase"]:>8}: {r["returned"]}/{r["samples"]} back at {r["rate_hz"]:.0f} Hz; '
           f'loop ms p50 {lp["p50"]:.3f} p99 {lp["p99"]:.3f} max {lp["max"]:.2f}; command p50 '
-          f'{c["p50"]:.3f} p99 {c["p99"]:.3f}; config p50 {g["p50"]:.3f} p99 {g["p99"]:.3f}; '
+          f'{c["p50"]:.3f} p99 {c["p99"]:.3f}; config ({r["configs"]} msgs, '
+          f'{r["supervisor_publish"]}) p50 {g["p50"]:.3f} p99 {g["p99"]:.3f}; '
           f'{miss}; CPU % {r["cpu_pct"]}; load {r["load_avg_1min"]:.1f}; exit '
           f'{r["exit_codes"]}', flush=True)
 
@@ -246,6 +273,10 @@ def main(argv=None):
     ap.add_argument('--ack-timeout', type=float, default=5.0, help='lock-step sample timeout (s)')
     ap.add_argument('--qos', choices=('lockstep', 'sensor'), default='lockstep')
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
+    ap.add_argument('--supervisor-publish', choices=('on_change', 'every_update'),
+                    default='on_change', help='real-time phase: supervisor publish parameter')
+    ap.add_argument('--max-age', type=float, default=0.005,
+                    help='real-time phase: controller max_age_s (s; 0 = never drop late states)')
     ap.add_argument('--gains', default=None, help='active_his gains file (default: shipped)')
     ap.add_argument('--phases', default='echo,realtime,lockstep')
     ap.add_argument('--domain-id', type=int, default=None)
@@ -292,6 +323,10 @@ def main(argv=None):
         base = results.get('echo', {}).get('loop_ms', {}).get('p99', float('nan'))
         print(f'target real-time loop p99 < {TARGET_P99_MS} ms: {"PASS" if ok else "FAIL"} '
               f'({r["loop_ms"]["p99"]:.3f} ms; echo baseline p99 {base:.3f} ms)')
+        okc = r['config_ms']['p99'] < TARGET_P99_MS
+        print(f'real-time mode path (state -> CircuitConfig) p99 < {TARGET_P99_MS} ms: '
+              f'{"PASS" if okc else "FAIL"} ({r["config_ms"]["p99"]:.3f} ms over '
+              f'{r["configs"]} CircuitConfig, {r["supervisor_publish"]})')
     if 'lockstep' in results:
         r = results['lockstep']
         print(f'target no lock-step misses: {"PASS" if r["misses"] == 0 else "FAIL"} '

@@ -65,6 +65,8 @@ supervisor:
     failsafe_config: passive
     required_heartbeats: ['controller']
     watchdog_s: 1.0                # s wall time without a mode sample -> stale-input fault
+    publish: on_change             # CircuitConfig on a change of the valve command ...
+    keepalive_s: 0.02              # ... and at least every 20 ms (< controller config_timeout_s)
     qos: sensor
     lockstep_ack: false
 controller:
@@ -76,6 +78,7 @@ controller:
     eta_source: mem
     config_timeout_s: 0.2          # s, wall clock
     eta_timeout_s: 0.2
+    max_age_s: 0.02                # s: a state this late gets no command (counted dropped_late)
     qos: sensor
     lockstep_ack: false
     status_every: 10

@@ -12,10 +12,13 @@ it publishes ``/his/servo_command`` (ServoCommand, header copied from the state)
   supervisor's ``pressure_scale`` (``use_supervisor: false`` runs without one).
 
 The command is zero (``enabled`` false) when the supervisor command or eta is older than
-its timeout against the state stamp. Lock-step (``lockstep_ack``): command k uses state k and
-the eta / CircuitConfig of sample k-1 (deterministic; the sample-k ones are being computed in
-parallel), waiting up to ``lockstep_wait_s`` for them. States ``dp``/``dp_dot`` come from an
-internal model of the pressure control unit (his.hydraulics) driven by the node's commands.
+its timeout against the state stamp. In real time, ``max_age_s`` drops states that arrive
+later than that against the node clock (counted as ``dropped_late``; the plant holds, then
+zeroes, the last command per its ``actuation.timeout_s``). Lock-step (``lockstep_ack``):
+command k uses state k and the eta / CircuitConfig of sample k-1 (deterministic; the
+sample-k ones are being computed in parallel), waiting up to ``lockstep_wait_s`` for them.
+States ``dp``/``dp_dot`` come from an internal model of the pressure control unit
+(his.hydraulics) driven by the node's commands.
 QoS: see :mod:`his_controller_node.messages`.
 """
 
@@ -66,6 +69,10 @@ SPECS = (
           min=1e-4, max=60.0),
     Param('config_timeout_s', 0.05, float, 'CircuitConfig older than this (state stamp) '
           'disables (s)', min=1e-4, max=60.0),
+    Param('max_age_s', 0.0, float, 'real time: drop (and count) a state older than this '
+          'against the node clock, so an overloaded node catches up on the newest state '
+          'instead of working through a backlog (s); 0 disables (lock-step)', min=0.0,
+          max=60.0),
     Param('qos', 'lockstep', str, 'QoS of the data topics', choices=('lockstep', 'sensor')),
     executor_param(),
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each command; use the '
@@ -142,6 +149,9 @@ class ControllerNode(Node):
         super().__init__('hinf_controller_node')
         self.stop = stop
         self.p = p = declare(self, SPECS)
+        if p['max_age_s'] > 0 and p['lockstep_ack']:
+            raise ParameterError('hinf_controller_node: max_age_s must be 0 in lock-step '
+                                 '(lockstep_ack), where every state gets a command')
         if not p['gains_file']:
             raise ParameterError('hinf_controller_node: parameter gains_file is required (write '
                                  'one with `his control design`)')
@@ -231,6 +241,14 @@ class ControllerNode(Node):
         msg = decode_counted(self.diag, data, VehicleState)
         if msg is None:
             return
+        max_age = self.p['max_age_s']
+        if max_age > 0:
+            age = self.get_clock().now().nanoseconds - stamp_ns(msg.header.stamp)
+            if age > max_age * 1e9:
+                self.diag.count('dropped_late', warn=(
+                    f'sample {msg.sample_index}: state {age * 1e-6:.1f} ms old (> max_age_s): '
+                    f'dropped, no command'))
+                return
         self.pending.append((msg, t0, time.monotonic()))
         self._drain()
 

@@ -10,8 +10,10 @@ transition. QoS: see :mod:`his_controller_node.messages`.
 
 Time base: the node clock (sim time with ``use_sim_time``). ``update_on: mode_energy``
 updates once per mode sample at its stamp (deterministic lock-step, with ``lockstep_ack``);
-``update_on: timer`` at ``rate_hz``. A wall-clock watchdog (``watchdog_s``) forces the
-stale-input fault when no mode sample arrives at all.
+``update_on: timer`` at ``rate_hz``. ``publish: on_change`` (real time) sends a
+CircuitConfig only when the command changes and every ``keepalive_s``; ``every_update``
+(default, required in lock-step) sends one per update. A wall-clock watchdog
+(``watchdog_s``) forces the stale-input fault when no mode sample arrives at all.
 """
 
 import time
@@ -82,6 +84,13 @@ SPECS = (
           choices=('timer', 'mode_energy')),
     Param('rate_hz', 1000.0, float, 'update rate with update_on timer (Hz)', min=1.0,
           max=10000.0),
+    Param('publish', 'every_update', str, "CircuitConfig output: 'every_update' (one per "
+          "update; lock-step needs it) or 'on_change' (when config, target, phase, "
+          "pressure_scale, valves or faults change, and every keepalive_s)",
+          choices=('every_update', 'on_change')),
+    Param('keepalive_s', 0.02, float, 'publish: on_change: longest gap between CircuitConfig '
+          'messages (s, supervisor time); keep it below the controller config_timeout_s',
+          min=1e-4, max=10.0),
     Param('watchdog_s', 1.0, float, 'wall time without any mode sample that forces the '
           'stale-input fault (s); 0 disables', min=0.0, max=600.0),
     Param('qos', 'lockstep', str, 'QoS of the data topics', choices=('lockstep', 'sensor')),
@@ -110,6 +119,9 @@ class SupervisorNode(Node):
         if unknown:
             raise ParameterError(f'required_heartbeats: unknown node(s) {sorted(unknown)}; '
                                  f"expected 'controller' and/or 'plant'")
+        if p['publish'] == 'on_change' and p['lockstep_ack']:
+            raise ParameterError('publish: on_change cannot serve lock-step (lockstep_ack: '
+                                 'the controller pairs every state with a CircuitConfig)')
         if 'plant' in p['required_heartbeats'] and not p['pressure_topic']:
             raise ParameterError("required_heartbeats has 'plant' but pressure_topic is empty")
         self.params = SupervisorParams(
@@ -154,6 +166,8 @@ class SupervisorNode(Node):
             self.create_timer(min(0.1, p['watchdog_s'] / 2), self._watchdog)
         self.msg = CircuitConfig()
         self.sequence = 0
+        self.on_change = p['publish'] == 'on_change'
+        self.last_key, self.last_pub_t = None, -float('inf')
         self.n_transitions = 0
         self.last_sample = 0
         self.last_mode_wall = time.monotonic()
@@ -240,6 +254,13 @@ class SupervisorNode(Node):
             self.n_transitions += 1
             self.get_logger().info(f'{ev.from_config}/{ev.from_phase} -> {ev.to_config}/'
                                    f'{ev.to_phase}: {ev.reason}')
+        if self.on_change:
+            key = (out.config, out.target, out.phase, out.pressure_scale, out.switching,
+                   out.faults)
+            if key == self.last_key and t - self.last_pub_t < self.p['keepalive_s']:
+                self.diag.count('config_unchanged')
+                return
+            self.last_key, self.last_pub_t = key, t
         self.config_pub.publish(fill_circuit_config(self.msg, out, stamp, self.sequence,
                                                     self.last_sample, self.params.switch_time_s))
         self.sequence += 1

@@ -411,9 +411,14 @@ class SavGolRate:
         if self._uniform >= m - 2:                      # uniform: the FIR weights
             self.rate = self._w[m] @ hist / dt
         else:                                           # actual stamps
+            # slope of the least-squares polynomial at the newest stamp: e1' (V'V)^-1 V' h
+            # (normal equations of a (deg+1)-square Gram matrix; V has full column rank for
+            # distinct stamps, and tau in [-(m-1), 0] keeps it well conditioned)
             deg = min(self.order, m - 1)
             V = np.vander((tk - tk[-1]) / dt, deg + 1, increasing=True)
-            self.rate = np.linalg.lstsq(V, hist, rcond=None)[0][1] / dt
+            e1 = np.zeros(deg + 1)
+            e1[1] = 1.0
+            self.rate = (V @ np.linalg.solve(V.T @ V, e1)) @ hist / dt
         return self.rate.copy()
 
     def filter(self, s, dt):
