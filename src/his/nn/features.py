@@ -415,10 +415,20 @@ class SavGolRate:
             # (normal equations of a (deg+1)-square Gram matrix; V has full column rank for
             # distinct stamps, and tau in [-(m-1), 0] keeps it well conditioned)
             deg = min(self.order, m - 1)
-            V = np.vander((tk - tk[-1]) / dt, deg + 1, increasing=True)
-            e1 = np.zeros(deg + 1)
-            e1[1] = 1.0
-            self.rate = (V @ np.linalg.solve(V.T @ V, e1)) @ hist / dt
+            tau = (tk - tk[-1]) / dt
+            if deg == 2:                                # row 1 of the 3x3 inverse, cofactors
+                tau2 = tau * tau
+                s1, s2 = float(tau.sum()), float(tau2.sum())
+                s3, s4 = float(tau2 @ tau), float(tau2 @ tau2)
+                c01, c11, c12 = s2 * s3 - s1 * s4, m * s4 - s2 * s2, s1 * s2 - m * s3
+                det = m * (s2 * s4 - s3 * s3) + s1 * c01 + s2 * (s1 * s3 - s2 * s2)
+                w = (c01 + c11 * tau + c12 * tau2) * (1.0 / det)
+            else:
+                V = np.vander(tau, deg + 1, increasing=True)
+                e1 = np.zeros(deg + 1)
+                e1[1] = 1.0
+                w = V @ np.linalg.solve(V.T @ V, e1)
+            self.rate = w @ hist / dt
         return self.rate.copy()
 
     def filter(self, s, dt):
