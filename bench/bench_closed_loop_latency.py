@@ -183,7 +183,8 @@ def run_phase(phase, a, env, logdir, running):
         msg = VehicleState()
         msg.model_id = 'bench'
         period = int(1e9 / a.rate)
-        stamp0 = time.time_ns()
+        # stamps = the wall clock of each sample's scheduled publication (as the plant's)
+        stamp0 = time.time_ns() + 10_000_000
         t0 = time.perf_counter_ns() + 10_000_000
         cpu0 = {k.name: cpu_s(k.proc.pid) for k in kids}
         cpu0['bench'] = cpu_s(os.getpid())

@@ -19,7 +19,9 @@ def _design(args):
     rows = []
     for arch in archs:
         path = args.out or default_gains_path(arch, vehicle.name)
-        path, gains, cert = write_gains(vehicle, arch, path, solver=args.solver)
+        bound = {'auto': None, 'on': True, 'off': False}[args.deflection_bound]
+        path, gains, cert = write_gains(vehicle, arch, path, solver=args.solver,
+                                        deflection_bound=bound)
         rows.append({'architecture': arch, 'path': str(path), 'gamma': gains.gamma,
                      'solver': gains.info['solver'], 'solve_time_s': gains.info['solve_time_s'],
                      'certificate': cert})
@@ -65,6 +67,9 @@ def register(subparsers):
                    help='full-car vehicle parameter set (default suv_table3_2)')
     d.add_argument('--solver', default='CLARABEL', choices=('CLARABEL', 'SCS'),
                    help='SDP solver (default CLARABEL)')
+    d.add_argument('--deflection-bound', default='auto', choices=('auto', 'on', 'off'),
+                   help='second stage: least strut-deflection bound with every gamma within '
+                        '0.1 %% of its optimum (auto: on for full_active, off for active_his)')
     d.add_argument('--out', default=None,
                    help='gains file to write (default: the shipped file in his/data/control)')
     d.add_argument('--json', action='store_true', help='print JSON')

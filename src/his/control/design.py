@@ -28,7 +28,14 @@ def default_gains_path(architecture, vehicle_name='suv_table3_2'):
     return DATA_DIR / f'gains_{architecture}_{vehicle_name}.npz'
 
 
-def design_gains(vehicle, architecture='active_his', solver='CLARABEL', weights=None):
+#: Whether the deflection-bounded second stage is used by default, per architecture: on for
+#: full_active (it keeps every gamma within 0.1 % and makes the Ch 5 bump deflection no
+#: larger than passive); off for active_his, where it made the bump heave worse (docs/control.md).
+DEFLECTION_BOUND_DEFAULT = {'active_his': False, 'full_active': True}
+
+
+def design_gains(vehicle, architecture='active_his', solver='CLARABEL', weights=None,
+                 deflection_bound=None):
     """Design the four mode gains of ``vehicle`` and wrap them as :class:`ControllerGains`.
 
     Parameters
@@ -38,6 +45,11 @@ def design_gains(vehicle, architecture='active_his', solver='CLARABEL', weights=
     architecture : {'active_his', 'full_active'}
     solver : {'CLARABEL', 'SCS'}
     weights : SwitchedWeights, optional
+    deflection_bound : bool, optional
+        Add the second design stage of
+        :func:`his.control.studies.deflection_bounded_design` (least energy-to-peak bound on
+        the strut deflections with every gamma within 0.1 % of its optimum); default
+        :data:`DEFLECTION_BOUND_DEFAULT` of the architecture.
 
     Returns
     -------
@@ -54,6 +66,18 @@ def design_gains(vehicle, architecture='active_his', solver='CLARABEL', weights=
     if vehicle.layout != 'full_car':
         raise ParameterError(f'vehicle {vehicle.name!r} has layout {vehicle.layout}; the '
                              'switched design needs a full_car parameter set')
+    if deflection_bound is None:
+        deflection_bound = DEFLECTION_BOUND_DEFAULT[architecture]
+    if deflection_bound:
+        from his.control.studies import deflection_bounded_design
+        gains, info = deflection_bounded_design(vehicle, architecture, solver=solver,
+                                                weights=weights)
+        gains.created['by'] = 'his control design'
+        gains.info.update({'solver': solver, 'solve_time_s': round(info['solve_time'], 4),
+                           'deflection_bound': info['bound'],
+                           'deflection_bound_stage1': info['bound_opt'],
+                           'gamma_stage1': info['gamma_opt']})
+        return gains, None, info['certificate']
     model = build_model(vehicle)
     area = ActiveHIS().area
     design = design_switched(model, architecture, area=area, weights=weights, solver=solver)
@@ -75,9 +99,10 @@ def design_gains(vehicle, architecture='active_his', solver='CLARABEL', weights=
     return gains, design, cert
 
 
-def write_gains(vehicle, architecture, path=None, solver='CLARABEL'):
+def write_gains(vehicle, architecture, path=None, solver='CLARABEL', deflection_bound=None):
     """Design and save; returns (path, gains, certificate)."""
-    gains, _, cert = design_gains(vehicle, architecture, solver=solver)
+    gains, _, cert = design_gains(vehicle, architecture, solver=solver,
+                                  deflection_bound=deflection_bound)
     path = Path(path) if path else default_gains_path(architecture, vehicle.name)
     save_gains(path, gains)
     return path, gains, cert

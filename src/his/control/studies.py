@@ -244,7 +244,8 @@ def bump_study(model, gains_by_arch, road, duration=2.5, dt=1e-3, keep=False,
         (m/s^2), ``pitch_acc`` (rad/s^2), ``tyre_load`` (N), ``deflection`` (m), ``energy``
         (J, positive work by the actuators), ``peak_power`` (W); active_his also
         ``configurations`` (those used) and ``transitions`` (supervisor events); with
-        ``keep`` also the histories ``phi`` (N,), ``t``, ``heave`` (N,) and ``config``.
+        ``keep`` also the histories ``phi`` (N,), ``t``, ``heave`` (N,), ``power`` (N,) W
+        and ``config``.
     """
     from his.mem import MotionModeEnergy
     mem = MotionModeEnergy(model)
@@ -281,7 +282,8 @@ def bump_study(model, gains_by_arch, road, duration=2.5, dt=1e-3, keep=False,
                      'energy': float(np.sum(np.clip(p, 0, None)) * dt),
                      'peak_power': float(np.max(np.abs(p)))}
         if keep:
-            out[arch].update(phi=tr.X[:, 2], t=tr.t, heave=acc[:, 0], pitch=acc[:, 1])
+            out[arch].update(phi=tr.X[:, 2], t=tr.t, heave=acc[:, 0], pitch=acc[:, 1],
+                             power=p)
         if ctl is not None and system.name == 'active_his':
             out[arch]['configurations'] = sorted(set(ctl.configs))
             if keep:
@@ -295,6 +297,132 @@ def bump_study(model, gains_by_arch, road, duration=2.5, dt=1e-3, keep=False,
                                                          strict=True))
                 out[arch]['alpha'] = mem.alpha
     return out
+
+
+def deflection_bounded_design(vehicle, architecture='full_active', slack=1e-3,
+                              solver='CLARABEL', weights=None):
+    """Switched design with the suspension-deflection bound considered (thesis Ch 5).
+
+    The thesis attributes "less or similar suspension deflections" to "the constraint on the
+    suspension deflection limitation [being] considered in the controller design process".
+    The shipped design (:func:`his.control.switched.design_switched`) minimises the sum of
+    the modes' H-infinity bounds ``g_i`` only; bounce, pitch and roll sit at one floor, so
+    many gains reach the optimum and the deflections are left to chance. This adds the
+    deflection bound as the second stage of a lexicographic design, on the same LMIs
+    (bounded-real lemma, common ``Y = P^-1``, pole disc, and for active_his the
+    cross-configuration and passive stability LMIs):
+
+    1. ``g_i*`` = the optimum of :func:`~his.control.switched.design_switched`;
+    2. minimise ``t`` subject to all stage-1 LMIs with ``g_i <= (1 + slack) g_i*`` and
+       ``C_s,j Y C_s,j^T <= t`` for the four strut deflections ``s_j = C_s,j x``.
+
+    With ``V = x^T P x`` the bounded-real LMI gives ``V(x(T)) < g_i ||w||_2^2`` from rest,
+    so ``|s_j(T)|^2 <= g_i ||w||_2^2 C_s,j Y C_s,j^T`` for every road of finite energy and
+    every switching of eta: ``t`` is the energy-to-peak (generalised H2) bound of the
+    deflections, the standard LMI form of a deflection constraint in constrained
+    H-infinity suspension design. ``slack`` is a numerical tolerance on the optimum (the
+    bump metrics change < 0.3 % between 1e-4 and 1e-2), not a trade-off weight.
+
+    Returns
+    -------
+    gains : ControllerGains
+        As :func:`his.control.design.design_gains` builds them (``u = -K x``, ``u_max``).
+    info : dict
+        ``gamma`` (mode -> g_i), ``gamma_opt`` (stage 1), ``bound`` and ``bound_opt``
+        (max_j C_s,j Y C_s,j^T, m^2 per unit of ``g ||w||^2`` with the road w in units of
+        ``road_ref``; stage 2 and the stage-1 optimum), ``K_opt`` (mode -> stage-1 gain,
+        gains-file sign ``u = -K x``), ``certificate``
+        (:func:`his.control.switched.certify`), ``solve_time`` (s, both stages).
+    """
+    import time
+
+    import cvxpy as cp
+
+    from his.control.gains import STATE_Q_QDOT, STATE_VOCABULARY, ControllerGains
+    from his.control.switched import (
+        CONFIGURATIONS,
+        U_REF,
+        SwitchedDesign,
+        SwitchedWeights,
+        certify,
+        design_switched,
+        performance_output,
+        plant_matrices,
+    )
+    from his.models import build_model
+    model = build_model(vehicle)
+    area = ActiveHIS().area
+    w = weights or SwitchedWeights()
+    if w.u_ref is None:
+        w = SwitchedWeights(**{**w.__dict__, 'u_ref': U_REF[architecture]})
+    t0 = time.perf_counter()
+    first = design_switched(model, architecture, area=area, weights=w, solver=solver)
+    A, B, Bw = plant_matrices(model, architecture, area)
+    u_scale = w.u_ref
+    Bs = {k: v * u_scale for k, v in B.items()}
+    Bws = Bw * w.road_ref
+    nx, m = A.shape[0], next(iter(Bs.values())).shape[1]
+    w_scaled = SwitchedWeights(**{**w.__dict__, 'u_ref': 1.0})
+    eps = 1e-6
+    Y = cp.Variable((nx, nx), symmetric=True)
+    W = {mode: cp.Variable((m, nx)) for mode in CONFIGURATIONS}
+    g = {mode: cp.Variable(nonneg=True) for mode in CONFIGURATIONS}
+    bound = cp.Variable()
+    cons = [Y >> eps * np.eye(nx)]
+    for mode in CONFIGURATIONS:         # the stage-1 LMIs of design_switched
+        C, D, Dw = performance_output(model, mode, A, Bs[mode], Bw, w_scaled)
+        nz = C.shape[0]
+        top = A @ Y + Y @ A.T + Bs[mode] @ W[mode] + W[mode].T @ Bs[mode].T
+        czd = C @ Y + D @ W[mode]
+        lmi = cp.bmat([[top, Bws, czd.T], [Bws.T, -g[mode] * np.eye(4), Dw.T],
+                       [czd, Dw, -g[mode] * np.eye(nz)]])
+        cons.append(0.5 * (lmi + lmi.T) << -eps * np.eye(nx + 4 + nz))
+        if w.pole_radius is not None:
+            acl_y = A @ Y + Bs[mode] @ W[mode]
+            disc = cp.bmat([[-w.pole_radius * Y, acl_y], [acl_y.T, -w.pole_radius * Y]])
+            cons.append(0.5 * (disc + disc.T) << -eps * np.eye(2 * nx))
+        cons.append(g[mode] <= (1 + slack) * first.gamma[mode])
+    if architecture == 'active_his':
+        cons.append(A @ Y + Y @ A.T << -eps * np.eye(nx))
+        for i in CONFIGURATIONS:
+            for j in CONFIGURATIONS:
+                if i != j:
+                    cross = A @ Y + Y @ A.T + Bs[j] @ W[i] + W[i].T @ Bs[j].T
+                    cons.append(0.5 * (cross + cross.T) << -eps * np.eye(nx))
+    n, nb = model.n, model.n_body
+    Cs = np.zeros((4, 2 * n))
+    Cs[:, :nb], Cs[:, nb:n] = model.L.T, -np.eye(4)
+    cons += [Cs[j] @ Y @ Cs[j] <= bound for j in range(4)]
+    prob = cp.Problem(cp.Minimize(bound), cons)
+    prob.solve(solver=getattr(cp, solver))
+    if prob.status not in ('optimal', 'optimal_inaccurate') or Y.value is None:
+        from his.errors import HisError
+        raise HisError(f'deflection-bounded design: stage 2 {prob.status}')
+    Yv = 0.5 * (Y.value + Y.value.T)
+    P = np.linalg.inv(Yv)
+    P = 0.5 * (P + P.T)
+    K = {mode: (W[mode].value @ P) * u_scale for mode in CONFIGURATIONS}
+    design = SwitchedDesign(architecture=architecture, K=K, P=P,
+                            gamma={mode: float(g[mode].value) for mode in CONFIGURATIONS},
+                            A=A, B=B, Bw=Bw, solver=solver,
+                            solve_time=time.perf_counter() - t0, u_scale=u_scale, weights=w)
+    cert = certify(design)
+    Y1 = np.linalg.inv(first.P)
+    limits = PressureLimits()
+    u_max = [limits.dp_max] if architecture == 'active_his' else [limits.dp_max * area] * 4
+    gains = ControllerGains(
+        architecture=architecture, K={mo: -k for mo, k in K.items()},
+        state_names=STATE_Q_QDOT, state_units=tuple(STATE_VOCABULARY[s] for s in STATE_Q_QDOT),
+        gamma=design.gamma, vehicle_name=vehicle.name, vehicle_digest=vehicle.digest(),
+        P=P, u_max=np.array(u_max), created={'by': 'his.control.studies'},
+        info={'method': 'common-Lyapunov H-infinity state feedback, then the least '
+                        'energy-to-peak deflection bound within (1 + slack) of each gamma',
+              'slack': slack, 'certificate': cert})
+    return gains, {'gamma': design.gamma, 'gamma_opt': dict(first.gamma),
+                   'K_opt': {mo: -k for mo, k in first.K.items()},
+                   'bound': float(bound.value),
+                   'bound_opt': float(max(Cs[j] @ Y1 @ Cs[j] for j in range(4))),
+                   'certificate': cert, 'solve_time': design.solve_time}
 
 
 def fixed_mode_run(model, gains, road, mode, duration=2.5, dt=1e-3, flow_limited=False):

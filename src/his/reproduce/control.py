@@ -161,41 +161,105 @@ def articulation_rows(model, dt):
     return rows
 
 
+def _stiffness_ratio(red):
+    """Added roll stiffness over the spring-damper car's, k_x / k_sd, implied by a peak roll
+    reduction ``red`` (%) under quasi-static roll (phi = M / (k_sd + k_x))."""
+    r = red / 100.0
+    return r / (1.0 - r)
+
+
 def manoeuvre_rows(dt):
     from his.control.studies import manoeuvre_study
-    rows = []
-    for scen, th_his, th_bar in (('slalom_30kmh', 75.1, 23.5), ('fishhook_75kmh', 57.2, 28.5)):
+    from his.hydraulics.passive_his import HISParams, PassiveHIS, roll_stiffness
+    from his.hydraulics.suspensions import AntiRollBar
+    k_bar = float(AntiRollBar().k.sum())
+    k_model = roll_stiffness(PassiveHIS(HISParams(working_pressure=40 * BAR)))
+    table = {20: 22.9e3, 30: 26.7e3}                 # Table 7.5 k_tr of the HIS (N m/rad)
+    rows, implied = [], {}
+    thesis = {'slalom_30kmh': (75.1, 23.5), 'fishhook_75kmh': (57.2, 28.5)}
+    for scen, (th_his, th_bar) in thesis.items():
         try:
             r = manoeuvre_study(scen, dt=dt)
         except Exception as exc:   # scenario or 10-DOF car missing / failing
             rows.append(_row(f'{scen}: peak roll reduction (%)', th_his, None, None, False,
                              f'not run: {type(exc).__name__}: {exc}'))
             continue
-        for key, th in (('his', th_his), ('anti_roll_bar', th_bar)):
-            v = r[f'reduction_{key}']
+        red_h, red_b = r['reduction_his'], r['reduction_anti_roll_bar']
+        implied[scen] = _stiffness_ratio(red_h) / _stiffness_ratio(red_b)
+        k_sd = k_bar / _stiffness_ratio(red_b)          # the car's own, as the bar sees it
+        for key, th, v in (('his', th_his, red_h), ('anti_roll_bar', th_bar, red_b)):
+            note = ('40-bar HIS (reduced, accumulator-only model); measured on cars in the '
+                    'thesis, simulated here')
+            if key == 'his' and abs(v - th) >= 15:
+                need = _stiffness_ratio(th) * k_sd
+                note += (f'. Quasi-static roll: {th:g} % needs an added roll stiffness of '
+                         f'{need / 1e3:.0f} kN m/rad ({_stiffness_ratio(th):.2f} x the '
+                         f"car's {k_sd / 1e3:.0f}, as our bar result implies); Table 7.5 "
+                         f'gives {table[20] / 1e3:g} (20 bar) and {table[30] / 1e3:g} (30 bar),'
+                         f' our 40-bar model {k_model / 1e3:.1f}: not reachable by a model '
+                         'calibrated to Table 7.5 (see the stiffness-ratio row); the thesis '
+                         'bar car was another vehicle (§7.3.5)')
             rows.append(_row(f'{scen} (10-DOF): peak roll reduction, {key} vs spring-damper '
-                             '(%)', th, v, v - th, abs(v - th) < 15,
-                             '40-bar HIS (reduced, accumulator-only model); measured on cars '
-                             'in the thesis, simulated here'))
+                             '(%)', th, v, v - th, abs(v - th) < 15, note))
+    if implied:
+        static = k_model / k_bar
+        th_ratio = {s: _stiffness_ratio(h) / _stiffness_ratio(b) for s, (h, b) in
+                    thesis.items()}
+        t30 = table[30] / k_bar
+        ours = ', '.join(f'{s.split("_")[0]} {v:.2f}' for s, v in implied.items())
+        rows.append(_row('slalom and fishhook: HIS / anti-roll bar added roll stiffness '
+                         'implied by the peak roll reductions (quasi-static roll, k_x / k_sd '
+                         '= r / (1 - r))',
+                         f'slalom {th_ratio["slalom_30kmh"]:.1f}, fishhook '
+                         f'{th_ratio["fishhook_75kmh"]:.1f}; Table 7.5 '
+                         f'{table[20] / k_bar:.2f} (20 bar), {t30:.2f} (30 bar)',
+                         f'{ours}; model 40 bar {static:.2f}', None,
+                         all(abs(v / static - 1) < 0.25 for v in implied.values()),
+                         'diagnosis: ok = both our manoeuvres within 25 % of the static '
+                         "stiffness ratio of our model. The thesis's field tests imply ratios "
+                         f'{th_ratio["slalom_30kmh"] / th_ratio["fishhook_75kmh"]:.1f} x '
+                         f'apart, its slalom {th_ratio["slalom_30kmh"] / t30:.1f} x the Table '
+                         '7.5 (30 bar) ratio: the 75.1 % does not agree with its own fishhook '
+                         'and Table 7.5 under one roll model'))
     return rows
 
 
-def bump_rows(model, vehicle, dt):
+def full_active_design(vehicle):
+    """The full_active gains of the Ch 5 rows: the deflection-bounded design (thesis Ch 5:
+    the deflection constraint considered in the design; :func:`his.control.studies.
+    deflection_bounded_design`), with its info dict."""
+    from his.control.studies import deflection_bounded_design
+    return deflection_bounded_design(vehicle, 'full_active')
+
+
+def _shipped(vehicle, arch):
     from his.control.design import default_gains_path
     from his.control.gains import load_gains
+    return load_gains(default_gains_path(arch, vehicle.name), vehicle)
+
+
+def bump_rows(model, vehicle, dt, full_active=None):
+    """Ch 5 bump rows; ``full_active`` = (gains, info) of :func:`full_active_design`."""
     from his.control.studies import bump_study
     from his.road.profiles import BumpRoad
-    gains = {a: load_gains(default_gains_path(a, vehicle.name), vehicle)
-             for a in ('active_his', 'full_active')}
+    fa_gains, fa_info = full_active or full_active_design(vehicle)
+    gains = {'active_his': _shipped(vehicle, 'active_his'), 'full_active': fa_gains}
     road = BumpRoad(model.wheel_x, model.wheel_y, height=0.05, width=3.0, speed=20 / 3.6,
                     start=0.5)
     r = bump_study(model, gains, road, duration=2.5, dt=dt, keep=True)
     rows = []
     ps = r['passive']
+    gam = fa_info['gamma']
     note = {'full_active': 'soft switching eq 5.1 (eta = MEM ratios), four servos at the rated '
-                           'flow each',
+                           'flow each; gains: the deflection-bounded design (studies.'
+                           f'deflection_bounded_design, gamma {gam["bounce"]:.4f} / '
+                           f'{gam["articulation"]:.3f}, within 0.1 % of the optimum)',
             'active_his': 'MEM -> valve supervisor (dwell, hysteresis, energy gate, ramp-down) '
-                          '-> configured mode gain, one servo at the rated flow'}
+                          '-> configured mode gain, one servo at the rated flow; shipped '
+                          'gains. The thesis shows Ch 5 for the soft-switched blend (the '
+                          'four-actuator study) and leaves "the full-car MEM-based switched '
+                          'control and circuit reconfiguration test" to future work '
+                          "(abstract): the one-servo full car is ours, goal < 0 the issue's"}
     for arch in ('full_active', 'active_his'):
         a = r[arch]
         for key, label in (('heave_acc', 'peak heave acceleration'),
@@ -207,6 +271,18 @@ def bump_rows(model, vehicle, dt):
         ch = 100 * (a['deflection'] / ps['deflection'] - 1)
         rows.append(_row(f'Ch 5 bump, {arch}: peak suspension deflection change (%)', '<= 0',
                          ch, None, ch <= 2.5, 'thesis: "less or similar"; 2.5 % tolerance'))
+    shipped = bump_study(model, {'full_active': _shipped(vehicle, 'full_active')}, road,
+                         duration=2.5, dt=dt)['full_active']
+    ch = {k: 100 * (shipped[k] / ps[k] - 1) for k in ('heave_acc', 'pitch_acc', 'tyre_load',
+                                                        'deflection')}
+    rows.append(_row('Ch 5 bump, full_active with the shipped gains file (ride-norm optimum '
+                     'only; the nodes load it): peak suspension deflection change (%)', '<= 0',
+                     ch['deflection'], None, ch['deflection'] <= 2.5,
+                     f'heave / pitch / tyre {ch["heave_acc"]:.1f} / {ch["pitch_acc"]:.1f} / '
+                     f'{ch["tyre_load"]:.1f} %. Same gammas as the bounded design (the '
+                     'optimum is a floor), deflection left free; energy-to-peak deflection '
+                     f'bound {fa_info["bound_opt"]:.2e} against {fa_info["bound"]:.2e}: '
+                     're-ship the gains with the deflection-bounded design'))
     rows += bump_diagnosis_rows(model, gains, road, r, dt)
     rows += energy_rows(r, 'bump')
     return rows
@@ -261,20 +337,26 @@ def energy_rows(r, label):
                      'active_his far less', f'{ea:.1f} / {ef:.1f}',
                      f'{100 * (1 - ea / ef):.1f} % less' if ef > 0 else None, ea < ef,
                      'positive work delivered by the actuators' + extra))
+    note = extra[2:]
+    a = r['active_his']
+    if pa >= pf and 'power' in a and 'config' in a:
+        k = int(np.argmax(np.abs(a['power'])))
+        note = (f'active_his peaks at {a["t"][k]:.3f} s in {a["config"][k]!r} '
+                f'({a["phase"][k]}): one servo, its valve at the rated flow, carries the '
+                'whole stroke of the configured mode; full_active: the deflection-bounded '
+                'gains, four servos')
     rows.append(_row(f'energy on the {label}: peak power active_his / full_active (W)',
                      'active_his far less', f'{pa:.0f} / {pf:.0f}',
                      f'{100 * (1 - pa / pf):.1f} % less' if pf > 0 else None, pa < pf,
-                     extra[2:]))
+                     note))
     return rows
 
 
-def roll_energy_rows(model, vehicle, dt):
+def roll_energy_rows(model, vehicle, dt, full_active=None):
     """Same switched designs on a four-post roll input of the 7-DOF car (all 4 wheels)."""
-    from his.control.design import default_gains_path
-    from his.control.gains import load_gains
     from his.control.studies import OppositeHalfSines, bump_study, reduction
-    gains = {a: load_gains(default_gains_path(a, vehicle.name), vehicle)
-             for a in ('active_his', 'full_active')}
+    fa_gains = (full_active or full_active_design(vehicle))[0]
+    gains = {'active_his': _shipped(vehicle, 'active_his'), 'full_active': fa_gains}
     road = OppositeHalfSines(n_wheels=4, cycles=1.0)
     r = bump_study(model, gains, road, duration=4.0, dt=dt, keep=True)
     rows = energy_rows(r, 'four-post roll (7-DOF, one-cycle sine 0.02 m 0.5 Hz)')
@@ -285,6 +367,8 @@ def roll_energy_rows(model, vehicle, dt):
         red = reduction(r['passive']['phi'], r[arch]['phi'])
         note = 'the Ch 5 gains (body-velocity weights), not the 7.4.6 roll design'
         ok = red > 0
+        if arch == 'full_active':
+            note += '; the deflection-bounded full_active design, as the bump rows'
         if arch == 'active_his':
             note += (f'; supervisor configurations {a["configurations"]}, peak roll energy '
                      f'{e_roll:.2f} J against alpha {alpha:g} J')
@@ -316,8 +400,9 @@ def run(args=None):
     rows += four_post_rows(roll_model, design, 1e-3)
     vehicle = load_vehicle('suv_table3_2')
     car = build_model(vehicle)
-    rows += bump_rows(car, vehicle, dt)
-    rows += roll_energy_rows(car, vehicle, dt)
+    full_active = full_active_design(vehicle)
+    rows += bump_rows(car, vehicle, dt, full_active)
+    rows += roll_energy_rows(car, vehicle, dt, full_active)
     rows += passive_rows()
     rows += articulation_rows(car, dt)
     if quick:
