@@ -255,8 +255,10 @@ class ControllerNode(Node):
     # -- control --------------------------------------------------------------------------
     def _inputs_for(self, msg):
         """(config msg or None, (t, eta) or None, ready) for a state, by the lock-step rule."""
-        if self.ack_pub is None or msg.sample_index == 0:
+        if self.ack_pub is None:
             return self.configs.latest, self.etas.latest, True
+        if msg.sample_index == 0:          # lock-step: no sample -1, so command 0 is disabled
+            return None, None, True
         k = msg.sample_index - 1
         cfg = self.configs.get(k) if self.use_supervisor else None
         eta = self.etas.get(k) if not self.active_his else None

@@ -73,13 +73,12 @@ def test_recorded_full_active_loop_equals_the_offline_closed_loop(msgs, offline)
     np.testing.assert_allclose([states[k].tyre_normal_load for k in range(n)], ref['fz'],
                                rtol=1e-12, atol=1e-6)
     assert all(cmds[k].architecture == ServoCommand.FULL_ACTIVE for k in range(n))
-    # command 0 uses whatever ModeEnergy arrived first (not deterministic in enabled), but the
-    # car starts at rest (x = 0), so its forces are zero either way
-    np.testing.assert_array_equal(ref['q'][0], 0.0)
+    # lock-step command 0 has no sample -1 inputs: disabled, as offline
+    assert not cmds[0].enabled and not ref['enabled'][0]
     np.testing.assert_array_equal(cmds[0].force, 0.0)
     force = np.array([cmds[k].force for k in range(1, n)])
     np.testing.assert_allclose(force, ref['force'][1:], rtol=1e-12, atol=1e-9)     # N
-    assert [cmds[k].enabled for k in range(1, n)] == list(ref['enabled'][1:])
+    assert [cmds[k].enabled for k in range(n)] == list(ref['enabled'])
     assert [cmds[k].saturated for k in range(1, n)] == list(ref['saturated'][1:])
     assert all(cmds[k].pressure == 0.0 for k in range(n))
     # the plant applied the command's forces (ideal actuators): f_servo = force
