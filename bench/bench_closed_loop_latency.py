@@ -21,7 +21,8 @@ Phases, one after the other, each with fresh child processes:
    arrives, against the state its ``sample_index`` names. With ``every_update`` the loop
    latency is ``max(t_command_k, t_config_k) - t_publish_k``, as in lock-step. Deadline
    misses: samples whose loop latency exceeds one period (1 ms) and exceeds 3 ms, or that
-   never come back.
+   never come back. As in the real-time stack, every node and this process run SCHED_FIFO
+   (``--sched-priority``, default 50; 0 = normal scheduling, for comparison).
 3. ``lockstep``: the same nodes with ``lockstep_ack``; the bench publishes sample k+1 only
    after the ServoCommand and CircuitConfig of sample k and the StepAck of every node for k
    arrived (as the plant's lock-step does), as fast as that allows. A miss is a sample not
@@ -77,27 +78,37 @@ def shipped_gains(arch='active_his', vehicle='suv_table3_2'):
     return path
 
 
+def phase_qos(phase, a):
+    """QoS profile name of a phase: lock-step always reliable ('lockstep'), else ``--qos``."""
+    return 'lockstep' if phase == 'lockstep' else a.qos
+
+
 def children_for(phase, a, env, logdir):
-    common = ['-p', f'qos:={a.qos}', '-p', f'executor:={a.executor}']
+    q = phase_qos(phase, a)
+    common = ['-p', f'qos:={q}', '-p', f'executor:={a.executor}']
     if phase == 'echo':
         return [Child('echo', [sys.executable, str(HERE / 'echo_node.py'), '--ros-args',
-                               '-r', '__node:=echo', '-p', f'qos:={a.qos}',
+                               '-r', '__node:=echo', '-p', f'qos:={q}',
                                '-p', 'output_topic:=/bench/vehicle_state_echo',
                                '-p', f'executor:={a.executor}'], env, logdir)]
     ack = ['-p', f'lockstep_ack:={"true" if phase == "lockstep" else "false"}']
+    rt = phase == 'realtime' and a.sched_priority > 0
+    servo_prio = ['-p', f'sched_priority:={a.sched_priority}'] if rt else []
+    mode_prio = (['-p', f'sched_priority:={a.mode_priority or a.sched_priority}'] if rt
+                 else [])
     publish = 'every_update' if phase == 'lockstep' else a.supervisor_publish
     return [
         Child('mem', ['mem_node', '--ros-args', '-r', '__node:=mem', '-p', 'max_age_s:=0.0',
-                      *common, *ack], env, logdir),
+                      *common, *ack, *mode_prio], env, logdir),
         Child('supervisor', ['valve_supervisor_node', '--ros-args', '-r', '__node:=supervisor',
                              '-p', 'update_on:=mode_energy', '-p', 'watchdog_s:=0.0',
                              '-p', f'publish:={publish}',
                              '-p', 'input_timeout_s:=1.0', '-p', 'heartbeat_timeout_s:=2.0',
-                             *common, *ack], env, logdir),
+                             *common, *ack, *mode_prio], env, logdir),
         Child('controller', ['hinf_controller_node', '--ros-args', '-r', '__node:=controller',
                              '-p', f'gains_file:={a.gains}', '-p', 'config_timeout_s:=1.0',
                              '-p', f'max_age_s:={0.0 if phase == "lockstep" else a.max_age}',
-                             *common, *ack], env, logdir),
+                             *common, *ack, *servo_prio], env, logdir),
     ]
 
 
@@ -110,6 +121,9 @@ def run_phase(phase, a, env, logdir, running):
     from his_ros import qos
 
     kids = children_for(phase, a, env, logdir)
+    if phase == 'realtime' and a.sched_priority > 0:
+        from his_ros.runner import apply_sched_priority
+        print(f'# bench process: {apply_sched_priority(a.sched_priority)}', flush=True)
     running.extend(kids)
     lockstep = phase == 'lockstep'
     n_warm = int(a.warmup * a.rate)
@@ -122,7 +136,8 @@ def run_phase(phase, a, env, logdir, running):
     per_sample_cfg = lockstep or a.supervisor_publish == 'every_update'
     participants = ('/mem', '/supervisor', '/controller')
     node = rclpy.create_node(f'bench_closed_loop_{phase}')
-    pub = node.create_publisher(VehicleState, '/his/vehicle_state', qos.PROFILES[a.qos])
+    pub = node.create_publisher(VehicleState, '/his/vehicle_state',
+                                qos.PROFILES[phase_qos(phase, a)])
     done = threading.Condition()
 
     def stamp_into(arr):
@@ -135,7 +150,7 @@ def run_phase(phase, a, env, logdir, running):
                         done.notify_all()
         return cb
 
-    reader = qos.READER_PROFILES[a.qos]
+    reader = qos.READER_PROFILES[phase_qos(phase, a)]
     if phase == 'echo':
         subs = [node.create_subscription(VehicleState, '/bench/vehicle_state_echo',
                                          stamp_into(t_cmd), reader)]
@@ -222,6 +237,9 @@ def run_phase(phase, a, env, logdir, running):
             running.remove(k)
         executor.remove_node(node)
         node.destroy_node()
+        if phase == 'realtime' and a.sched_priority > 0:
+            from his_ros.runner import apply_sched_priority
+            apply_sched_priority(0)
     meas = np.arange(total) >= n_warm
     if per_sample_cfg or phase == 'echo':
         back = (t_cmd >= 0) & (t_cfg >= 0)
@@ -272,12 +290,21 @@ def main(argv=None):
     ap.add_argument('--warmup', type=float, default=1.0, help='warm-up s per phase')
     ap.add_argument('--drain', type=float, default=3.0)
     ap.add_argument('--ack-timeout', type=float, default=5.0, help='lock-step sample timeout (s)')
-    ap.add_argument('--qos', choices=('lockstep', 'sensor'), default='lockstep')
+    ap.add_argument('--qos', choices=('lockstep', 'sensor'), default='sensor',
+                    help="QoS of the echo and real-time phases (default 'sensor', as "
+                         "config/closed_loop_realtime.yaml); lock-step is always 'lockstep'")
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--supervisor-publish', choices=('on_change', 'every_update'),
                     default='on_change', help='real-time phase: supervisor publish parameter')
     ap.add_argument('--max-age', type=float, default=0.005,
                     help='real-time phase: controller max_age_s (s; 0 = never drop late states)')
+    ap.add_argument('--sched-priority', type=int, default=50,
+                    help='real-time phase: SCHED_FIFO priority of the controller and of this '
+                         'process (the plant), as config/closed_loop_realtime.yaml; 0 = normal '
+                         'scheduling')
+    ap.add_argument('--mode-priority', type=int, default=0,
+                    help='real-time phase: SCHED_FIFO priority of mem and supervisor (0 = the '
+                         'same as --sched-priority)')
     ap.add_argument('--gains', default=None, help='active_his gains file (default: shipped)')
     ap.add_argument('--phases', default='echo,realtime,lockstep')
     ap.add_argument('--domain-id', type=int, default=None)
@@ -301,7 +328,8 @@ def main(argv=None):
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
         a.gains = a.gains or str(shipped_gains())
-        print(f'# closed-loop latency: qos {a.qos}, executor {a.executor}, {a.rate:.0f} Hz, '
+        print(f'# closed-loop latency: qos {a.qos} (lock-step: lockstep), executor '
+              f'{a.executor}, {a.rate:.0f} Hz, real-time SCHED_FIFO {a.sched_priority or "off"}, '
               f'{a.duration:g} s per phase, gains {a.gains}, ROS_DOMAIN_ID {domain}, logs '
               f'{logdir}', flush=True)
         for phase in a.phases.split(','):

@@ -9,9 +9,13 @@
 #   (actuation_stale on /diagnostics).
 # - every data topic best effort (qos: sensor, his_ros.qos.SENSOR); no StepAck, no /clock,
 #   use_sim_time false (stamps: the plant's wall-clock start + sample time).
+# - every node SCHED_FIFO (sched_priority; the recorder one below the loop), so other
+#   processes on the machine do not preempt the loop; without CAP_SYS_NICE or an rtprio
+#   limit each node logs a warning and runs under normal scheduling.
 # Not deterministic: which samples each node drops depends on the machine's load.
 plant:
   ros__parameters:
+    sched_priority: 50             # SCHED_FIFO (his_ros.runner); refused -> warning, normal
     vehicle: suv_table3_2          # thesis Table 3.2
     model: 10dof                   # nonlinear car with Magic Formula tyres
     scenario: brake_steer_80kmh    # his/data/scenarios/brake_steer_80kmh.yaml
@@ -40,6 +44,7 @@ plant:
       start_timeout_s: 60.0
 mem:
   ros__parameters:
+    sched_priority: 50             # SCHED_FIFO, as the plant
     vehicle: suv_table3_2
     use_sim_time: false
     alpha_J: 20.0                  # Table 3.1 thresholds (J)
@@ -49,6 +54,7 @@ mem:
     lockstep_ack: false
 supervisor:
   ros__parameters:
+    sched_priority: 50             # SCHED_FIFO, as the plant
     use_sim_time: false
     update_on: mode_energy
     dwell_time_s: 0.5
@@ -71,6 +77,7 @@ supervisor:
     lockstep_ack: false
 controller:
   ros__parameters:
+    sched_priority: 50             # SCHED_FIFO, as the plant
     use_sim_time: false
     architecture: active_his
     gains_file: shipped
@@ -84,6 +91,7 @@ controller:
     status_every: 10
 recorder:
   ros__parameters:
+    sched_priority: 40             # SCHED_FIFO below the loop: keeps up with best effort
     use_sim_time: false
     bag_path: bags/closed_loop_realtime
     overwrite: true

@@ -49,6 +49,47 @@ def executor_param():
                  choices=EXECUTORS)
 
 
+def sched_param():
+    """The ``sched_priority`` parameter of a node; :func:`run` applies it after start-up."""
+    from his_ros.params import Param
+    return Param('sched_priority', 0, int, 'real time: SCHED_FIFO priority (1-99) of every '
+                 'thread of the node process, so its callbacks preempt normal processes; needs '
+                 'CAP_SYS_NICE or an rtprio limit, else a warning and normal scheduling; 0 = '
+                 'normal scheduling', min=0, max=99)
+
+
+def apply_sched_priority(priority):
+    """Put every thread of this process under SCHED_FIFO ``priority`` (Linux); 0 = normal.
+
+    Threads created later (executor, middleware) inherit the policy of their creator. If
+    the system refuses (no CAP_SYS_NICE, rtprio limit 0, or no real-time support), every
+    thread stays under normal scheduling and the refusal is returned, not raised.
+
+    Returns
+    -------
+    str
+        ``'SCHED_FIFO <priority>'``, or ``'normal (SCHED_FIFO <priority> refused: ...)'``.
+    """
+    tids = [int(t) for t in os.listdir('/proc/self/task')]
+
+    def normal():
+        for tid in tids:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+            except OSError:
+                pass
+    if priority <= 0:                  # back to normal scheduling
+        normal()
+        return 'normal'
+    try:
+        for tid in tids:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except OSError as exc:
+        normal()
+        return f'normal (SCHED_FIFO {priority} refused: {exc.strerror or exc})'
+    return f'SCHED_FIFO {priority}'
+
+
 def _executor_kind(node):
     """The node's ``executor`` parameter if it declares one, else None (the default)."""
     if node.has_parameter('executor'):
@@ -83,6 +124,12 @@ def run(node_factory, args=None):
     code = 0
     try:
         node = node_factory(stop)
+        if node.has_parameter('sched_priority') and node.get_parameter('sched_priority').value:
+            sched = apply_sched_priority(node.get_parameter('sched_priority').value)
+            log = node.get_logger()
+            (log.info if sched.startswith('SCHED_FIFO') else log.warning)(f'scheduling: {sched}')
+            if getattr(node, 'diag', None) is not None:
+                node.diag.set_value('scheduling', sched)
         executor = make_executor(_executor_kind(node))
         executor.add_node(node)
         step = getattr(node, 'spin_step', None) or (lambda ex: ex.spin_once(timeout_sec=0.05))

@@ -154,6 +154,17 @@ def test_realtime_plant_counts_overruns_and_stale_commands(rt_bag):
     assert values['_level'] != 2, values                    # not ERROR (WARN on overruns)
 
 
+def test_realtime_nodes_report_their_scheduling(rt_bag):
+    """config/closed_loop_realtime.yaml asks SCHED_FIFO (sched_priority) of every node: each
+    reports on /diagnostics what it got, the priority or the refusal (his_ros.runner)."""
+    msgs, _ = rt_bag
+    for name, prio in (('plant', 50), ('mem', 50), ('supervisor', 50), ('controller', 50),
+                       ('recorder', 40)):
+        got = _plant_values(msgs['/diagnostics'], f'/{name}').get('scheduling', '')
+        assert got == f'SCHED_FIFO {prio}' or got.startswith(
+            f'normal (SCHED_FIFO {prio} refused'), (name, got)
+
+
 def test_stale_command_commands_zero():
     """ActuatorModel (his_ros/actuation.py): older than timeout_s -> counted, zero command."""
     from his_ros.actuation import ActuatorModel
