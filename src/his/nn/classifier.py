@@ -52,25 +52,35 @@ class ModeRatioClassifier:
         #: Rate estimator spec (docs/nn.md "Rates"); files without it use the 5 ms low-pass.
         self.rate_spec = self.meta.get('rate_filter') or {'kind': 'lowpass1',
                                                           'tau': self.rate_tau}
-        make_rate_filter(self.rate_spec)                      # validates the spec
+        #: Deflection derivatives the features use: 1 (s, s_dot) or 2 (also s_ddot, from
+        #: the same Savitzky-Golay fit; docs/nn.md "Second derivative").
+        self.derivatives = self.planes[PLANES[0]][1].shape[1] // 2 - 1
+        make_rate_filter(self.rate_spec, accel=self.derivatives == 2)   # validates the spec
 
     def rate_filter(self, n=2):
-        """A fresh rate estimator of this model (n channels)."""
-        return make_rate_filter(self.rate_spec, n)
+        """A fresh rate estimator of this model (n channels; with ``accel`` if needed)."""
+        return make_rate_filter(self.rate_spec, n, accel=self.derivatives == 2)
 
     def plane_inputs(self, plane, z):
-        """Inputs x (N, 3) and feature total (N,) of a plane from z = [s, s_dot] (N, 4)."""
+        """Inputs x (N, 3) and feature total (N,) of a plane from z = [s, s_dot] (N, 4),
+        or ``[s, s_dot, s_ddot]`` (N, 6) for second-derivative models."""
         _, A, B = self.planes[plane]
         pot = np.einsum('ni,kij,nj->nk', z, A, z)
         kin = np.einsum('ni,kij,nj->nk', z, B, z)
         return inputs_from_sigmas(np.stack([pot, kin], axis=2))
 
-    def plane_ratio(self, plane, s, s_dot, with_energy=False):
+    def plane_ratio(self, plane, s, s_dot, with_energy=False, s_ddot=None):
         """Expected plane ratio (N,) and class probabilities (N, 11) from plane signals (N, 2).
 
-        With ``with_energy`` also the total feature energy S (N,) (J).
+        With ``with_energy`` also the total feature energy S (N,) (J). ``s_ddot`` (N, 2)
+        (m/s^2): required by second-derivative models, ignored by the others.
         """
-        x, tot = self.plane_inputs(plane, np.hstack([s, s_dot]))
+        parts = [s, s_dot]
+        if self.derivatives == 2:
+            if s_ddot is None:
+                raise ParameterError('this model needs the second derivatives s_ddot')
+            parts.append(s_ddot)
+        x, tot = self.plane_inputs(plane, np.hstack(parts))
         p = interpret.probabilities(self.planes[plane][0].forward(x), self.method)
         if with_energy:
             return interpret.expected_ratio(p), p, tot
@@ -105,8 +115,10 @@ class ModeRatioClassifier:
         out = {}
         for plane in PLANES:
             s = s4 @ PLANE_MAPS[plane].T
-            sd = self.rate_filter().filter(s, dt)
-            out[plane] = self.plane_ratio(plane, s, sd, with_energy=True)
+            f = self.rate_filter()
+            sdd = f.filter_accel(s, dt) if self.derivatives == 2 else None
+            out[plane] = self.plane_ratio(plane, s, f.filter(s, dt), with_energy=True,
+                                          s_ddot=sdd)
         body = self.combine(out['pitch'][0], out['pitch'][2], out['roll'][0], out['roll'][2])
         return body, {k: v[:2] for k, v in out.items()}
 
@@ -135,9 +147,12 @@ class StreamingEstimator:
         self._b1 = 0.5 * np.concatenate([n.b_hidden for n in nets])
         self._w2 = block_diag(*[n.w_out for n in nets])                   # (22, 2p)
         self._b2 = np.concatenate([n.b_out for n in nets])
-        ab = [np.concatenate([clf.planes[p][1], clf.planes[p][2]]).reshape(16, 4)
+        self._k = k = clf.planes[PLANES[0]][1].shape[1]      # z = [s, s_dot(, s_ddot)]
+        self.second = k == 6
+        ab = [np.concatenate([clf.planes[p][1], clf.planes[p][2]]).reshape(4 * k, k)
               for p in PLANES]
-        self._ab = block_diag(*ab)                                          # (32, 8)
+        self._ab = block_diag(*ab)                                          # (8k, 2k)
+        self.acc = np.zeros((2, 2))
         self._classes = interpret.RATIO_CLASSES
         self.prev = np.zeros((2, 2))
         self.has_prev = np.zeros(2, bool)
@@ -248,6 +263,8 @@ class StreamingEstimator:
         if not self.lowpass:
             f0, f1 = self.filters
             self.rate = np.stack([f0.step(sig[0], dt), f1.step(sig[1], dt)])
+            if self.second:
+                self.acc = np.stack([f0.accel, f1.accel])
         elif dt > 0:
             a = dt / (self.tau + dt)
             self.rate += a * ((sig - self.prev) / dt - self.rate)
@@ -263,11 +280,14 @@ class StreamingEstimator:
                 self.has_prev[i], self.used[i] = False, None
                 f.reset()
                 self.rate[i] = 0.0
+                self.acc[i] = 0.0
                 continue
             if self.used[i] is not None and used[i] != self.used[i]:
                 f.rebase(sig[i])                   # re-base: no derivative spike
             self.used[i] = used[i]
             self.rate[i] = f.step(sig[i], dt if dt is not None else 0.0)
+            if self.second:
+                self.acc[i] = f.accel
             self.prev[i] = sig[i]
             self.has_prev[i] = True
 
@@ -278,8 +298,9 @@ class StreamingEstimator:
         about a microsecond, so the count of calls is the cost.
         """
         add = np.add.reduce
-        z = np.concatenate([sig, self.rate], axis=1)                    # (2, 4)
-        q = add((self._ab @ z.ravel()).reshape(2, 4, 4) * z[:, None, :], axis=2)
+        z = np.concatenate([sig, self.rate, self.acc] if self.second else [sig, self.rate],
+                           axis=1)                                    # (2, k)
+        q = add((self._ab @ z.ravel()).reshape(2, 4, self._k) * z[:, None, :], axis=2)
         (pb0, po0, kb0, ko0), (pb1, po1, kb1, ko1) = q.tolist()   # J; b bounce, o other
         t0, t1 = pb0 + po0 + kb0 + ko0, pb1 + po1 + kb1 + ko1
         i0 = 1.0 / t0 if t0 > 0 else 0.0

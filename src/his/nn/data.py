@@ -38,9 +38,10 @@ from his.nn.features import OTHER_MODE, RateFilter, make_rate_filter, plane_rati
 @dataclass
 class PlaneData:
     """Samples of one plane: deflections s (N, 2) (m), rates s_dot (N, 2) (m/s, filtered),
-    inputs x (N, 3), feature energy total (N,) (J), MEM ratio (N,) (-), and the real
+    inputs x (N, 3), feature energy total (N,) (J), MEM ratio (N,) (-), the real
     coefficients of the two body modes in the true state, coef (N, 4)
-    (:meth:`PlaneFeatures.body_coefficients`)."""
+    (:meth:`PlaneFeatures.body_coefficients`), and the estimated second derivatives
+    s_ddot (N, 2) (m/s^2; shape (N, 0) when not requested)."""
 
     s: np.ndarray
     s_dot: np.ndarray
@@ -48,6 +49,12 @@ class PlaneData:
     total: np.ndarray
     ratio: np.ndarray
     coef: np.ndarray
+    s_ddot: np.ndarray
+
+    @property
+    def z(self):
+        """``[s, s_dot]`` (N, 4) or ``[s, s_dot, s_ddot]`` (N, 6)."""
+        return np.hstack([self.s, self.s_dot, self.s_ddot])
 
     def take(self, idx):
         return PlaneData(*(getattr(self, f)[idx] for f in self.__dataclass_fields__))
@@ -83,13 +90,18 @@ def _bandlimited(rng, n_seg, n_t, dt, f_lo, f_hi):
 
 def simulate_plane(features, rng, n_segments=64, duration=4.0, dt=1e-3, settle=0.5,
                    rate_tau=None, exact_rates=False, wheel_noise=0.0, road_share=0.0,
-                   road_band=(1.0, 4.0), load_band=(0.2, 4.0), rate_filter=None):
+                   road_band=(1.0, 4.0), load_band=(0.2, 4.0), rate_filter=None,
+                   derivatives=None, noise_m=0.0):
     """Simulate random excitation segments of one plane model (see module docstring).
 
     The rates are those of the estimator the node runs: ``rate_filter`` (a model file's
     ``rate_filter`` spec, :func:`his.nn.features.make_rate_filter`), else the low-pass of
     time constant ``rate_tau`` (default 5 ms), each segment filtered from its start (the
-    ``settle`` part covers the estimator's start-up).
+    ``settle`` part covers the estimator's start-up). ``derivatives=2`` also estimates the
+    second derivatives with the same (Savitzky-Golay) fit; default: the features' own
+    (:attr:`PlaneFeatures.derivatives`). ``noise_m`` > 0 adds white measurement noise of
+    that RMS (m) to the deflections before the rates are estimated (drawn after every other
+    random number, so ``noise_m = 0`` leaves the data unchanged).
 
     Returns
     -------
@@ -141,22 +153,32 @@ def simulate_plane(features, rng, n_segments=64, duration=4.0, dt=1e-3, settle=0
         X[:, k] = x
         x = x @ AdT + U[:, k] @ BdT
     s = X[..., :n] @ features.D.T                            # (S, T, 2)
+    if noise_m > 0:
+        s = s + noise_m * rng.standard_normal(s.shape)
+    second = (features.derivatives if derivatives is None else derivatives) == 2
     if rate_filter is not None:
-        filt = make_rate_filter(rate_filter)
+        filt = make_rate_filter(rate_filter, accel=second)
     else:
         filt = RateFilter() if rate_tau is None else RateFilter(rate_tau)
+        make_rate_filter(filt.spec, accel=second)            # refuses s_ddot from a low-pass
     if exact_rates:
         sd = X[..., n:] @ features.D.T
     else:
         sd = np.stack([filt.filter(s[i], dt) for i in range(n_segments)])
+    sdd = (np.stack([filt.filter_accel(s[i], dt) for i in range(n_segments)]) if second
+           else np.zeros(s.shape[:2] + (0,)))
     keep = slice(int(round(settle / dt)), n_t)
     Xk = X[:, keep].reshape(-1, 2 * n)
     zk = zg[:, keep].reshape(-1, nw)
     ratio = plane_ratio(features.mem.compute(Xk, zk), OTHER_MODE[model.name])
     sk, sdk = s[:, keep].reshape(-1, nw), sd[:, keep].reshape(-1, nw)
-    x_in, total = features.inputs(sk, sdk)
+    sddk = sdd[:, keep].reshape(len(sk), sdd.shape[2])
+    if features.derivatives == 2:
+        x_in, total = features.inputs(sk, sdk, sddk)
+    else:
+        x_in, total = features.inputs(sk, sdk)
     return PlaneData(s=sk, s_dot=sdk, x=x_in, total=total, ratio=ratio,
-                     coef=features.body_coefficients(Xk))
+                     coef=features.body_coefficients(Xk), s_ddot=sddk)
 
 
 def class_balanced(data, rng, centres, half_width, per_class):

@@ -39,8 +39,12 @@ def _stats(err):
             'within_goal': bool(lo >= -GOAL_CI and hi <= GOAL_CI)}
 
 
-def accuracy(clf, vehicle, n_samples=4000, seed=10_000, segments=192):
-    """Section 4.8 protocol per plane; dict plane -> {excitation -> stats}."""
+def accuracy(clf, vehicle, n_samples=4000, seed=10_000, segments=192, noise_m=0.0):
+    """Section 4.8 protocol per plane; dict plane -> {excitation -> stats}.
+
+    ``noise_m``: white deflection noise RMS (m) in the protocol data (default none, as the
+    plant node).
+    """
     feats = plane_features(vehicle, clf.meta.get('feature_kind', 'joint'))
     centres = np.arange(0.05, 1.0, 0.1)
     out = {}
@@ -48,7 +52,8 @@ def accuracy(clf, vehicle, n_samples=4000, seed=10_000, segments=192):
         res = {}
         for j, (label, share) in enumerate((('training_mix', None), ('road', 1.0))):
             # the model's own rate estimator (as in its training data and in the node)
-            cfg = dict(DEFAULTS, segments=segments, rate_filter=clf.rate_spec)
+            cfg = dict(DEFAULTS, segments=segments, rate_filter=clf.rate_spec,
+                       derivatives=clf.derivatives, deflection_noise_m=noise_m)
             if share is None:
                 data = make_plane_data(f, [seed, k, j], cfg)
             else:
@@ -56,12 +61,14 @@ def accuracy(clf, vehicle, n_samples=4000, seed=10_000, segments=192):
                 data = simulate_plane(f, np.random.default_rng([seed, k, j]),
                                       n_segments=segments, duration=cfg['duration_s'],
                                       dt=cfg['dt_s'], road_share=share,
-                                      rate_filter=clf.rate_spec)
+                                      rate_filter=clf.rate_spec,
+                                      derivatives=clf.derivatives, noise_m=noise_m)
             rng = np.random.default_rng([seed, k, j, 1])
             per = int(np.ceil(n_samples / len(centres)))
             idx, _, _ = class_balanced(data, rng, centres, 0.005, per)
             idx = idx[rng.permutation(len(idx))[:n_samples]]
-            r, _ = clf.plane_ratio(plane, data.s[idx], data.s_dot[idx])
+            r, _ = clf.plane_ratio(plane, data.s[idx], data.s_dot[idx],
+                                   s_ddot=data.s_ddot[idx])
             res[label] = _stats(r - data.ratio[idx])
         out[plane] = res
     return out

@@ -28,7 +28,11 @@ the two body modes, rebuild their state parts ``X_i`` and take the MEM energies 
 it gives exactly the MEM energies.
 ``kind='thesis'`` keeps the literal form above. ``kind='fitted'`` (:meth:`PlaneFeatures.fit`,
 the default of :mod:`his.nn.train`) replaces the joint solve by the least-squares map from
-``[s, s_dot]`` to the body-mode coefficients over the training states.
+``[s, s_dot]`` to the body-mode coefficients over the training states, or (default since
+the third shipped model) from ``[s, s_dot, s_ddot]``: the second derivative carries the
+wheel velocity of the tyre compliance, ``z_u' ~ (k_s s' + c_s s'') / k_t`` under body
+loads, which ``[s, s_dot]`` miss (docs/nn.md "Second derivative"); ``A``, ``B`` are then
+(2, 6, 6).
 
 Every sigma is a quadratic form of ``z = [s, s_dot]``, so for speed they are evaluated as
 ``z^T A_i z`` and ``z^T B_i z`` with 4 x 4 matrices computed once (stored in the model file).
@@ -61,6 +65,11 @@ OTHER_MODE = {'pitch_half_car': 'body_pitch', 'roll_half_car': 'body_roll'}
 DEFAULT_RATE_TAU_S = 5e-3
 #: Default causal Savitzky-Golay rate estimator (samples, polynomial order).
 DEFAULT_SAVGOL = {'kind': 'savgol', 'window': 25, 'order': 2}
+#: Rate and second-derivative estimator of the second-derivative features (the third
+#: shipped model): 61 samples, cubic. Exact for cubics (no low-frequency delay of either
+#: derivative); chosen on a validation seed against 25/2, 41/2 and 51/3, with and without
+#: 14 um of deflection noise (docs/nn.md "Second derivative").
+SECOND_DERIVATIVE_SAVGOL = {'kind': 'savgol', 'window': 61, 'order': 3}
 FEATURE_KINDS = ('joint', 'thesis')
 
 
@@ -153,9 +162,10 @@ class PlaneFeatures:
         model, n, basis = self.model, self.model.n, self.basis
         self.R = R
         self.G = basis @ R                                            # X_hat = G z
-        self.A, self.B = np.zeros((2, 4, 4)), np.zeros((2, 4, 4))
+        k = R.shape[1]
+        self.A, self.B = np.zeros((2, k, k)), np.zeros((2, k, k))
         for i in range(2):
-            Gi = basis[:, 2 * i:2 * i + 2] @ R[2 * i:2 * i + 2]       # mode i's part (2n x 4)
+            Gi = basis[:, 2 * i:2 * i + 2] @ R[2 * i:2 * i + 2]       # mode i's part (2n x k)
             self.A[i] = 0.5 * Gi[:n].T @ model.K @ Gi[:n]
             self.B[i] = 0.5 * Gi[n:].T @ model.M @ Gi[n:]
 
@@ -173,14 +183,20 @@ class PlaneFeatures:
         (N, 4, of the true states, :meth:`body_coefficients`) is the least-squares one over
         the training samples, each row scaled by ``1 / sqrt(S)`` (S its joint feature
         energy) so every sample counts alike whatever its amplitude. It absorbs, on average,
-        the wheel-mode part of the deflections and the rate estimator's response. Sets
-        ``R``, ``G``, ``A``, ``B``; returns self.
+        the wheel-mode part of the deflections and the rate estimator's response. With
+        ``z = [s, s_dot, s_ddot]`` (N, 6) the map also uses the second derivative, which
+        carries the tyre compliance the first two miss (docs/nn.md "Second derivative"):
+        ``A``, ``B`` are then (2, 6, 6). Sets ``R``, ``G``, ``A``, ``B``; returns self.
         """
         if self.kind == 'thesis':
             raise ParameterError('fit() refines the joint features, not the literal ones')
         z = np.asarray(z, dtype=float)
-        pot = np.einsum('ni,kij,nj->n', z, self.A, z)
-        kin = np.einsum('ni,kij,nj->n', z, self.B, z)
+        if z.ndim != 2 or z.shape[1] not in (4, 6):
+            raise DimensionError(f'fit() needs z = [s, s_dot] (N, 4) or [s, s_dot, s_ddot] '
+                                 f'(N, 6), got {z.shape}')
+        zj = z[:, :4]                                 # joint energies weight the rows
+        pot = np.einsum('ni,kij,nj->n', zj, self.A[:, :4, :4], zj)
+        kin = np.einsum('ni,kij,nj->n', zj, self.B[:, :4, :4], zj)
         w = 1.0 / np.sqrt(np.maximum(pot + kin, 1e-300))[:, None]
         sol = np.linalg.lstsq(z * w, np.asarray(coef, dtype=float) * w, rcond=None)[0]
         self._set_coefficient_map(sol.T)
@@ -193,16 +209,30 @@ class PlaneFeatures:
         qd = s @ self.Q.T                                    # (N, 2) complex, eq 4.5
         return np.real(qd[:, :, None] * self.psi.T[None])   # eq 4.8
 
-    def sigmas(self, s, s_dot):
-        """Energy features (J), shape (N, 2, 2): ``[mode (bounce, other), (pot., kin.)]``."""
-        z = np.hstack([_as_pairs(s), _as_pairs(s_dot)])
+    @property
+    def derivatives(self):
+        """Deflection derivatives the features use: 1 (s, s_dot) or 2 (also s_ddot)."""
+        return self.A.shape[1] // 2 - 1
+
+    def sigmas(self, s, s_dot, s_ddot=None):
+        """Energy features (J), shape (N, 2, 2): ``[mode (bounce, other), (pot., kin.)]``.
+
+        ``s_ddot`` (N, 2) (m/s^2) is needed by, and only used by, features with
+        ``derivatives == 2``.
+        """
+        parts = [_as_pairs(s), _as_pairs(s_dot)]
+        if self.derivatives == 2:
+            if s_ddot is None:
+                raise ParameterError('these features need the second derivative s_ddot')
+            parts.append(_as_pairs(s_ddot))
+        z = np.hstack(parts)
         pot = np.einsum('ni,kij,nj->nk', z, self.A, z)
         kin = np.einsum('ni,kij,nj->nk', z, self.B, z)
         return np.stack([pot, kin], axis=2)
 
-    def inputs(self, s, s_dot):
+    def inputs(self, s, s_dot, s_ddot=None):
         """Network inputs x, shape (N, 3), and total feature energy S, shape (N,) (J)."""
-        return inputs_from_sigmas(self.sigmas(s, s_dot))
+        return inputs_from_sigmas(self.sigmas(s, s_dot, s_ddot))
 
 
 def inputs_from_sigmas(sig):
@@ -292,19 +322,20 @@ class RateFilter:
         return lfilter([a], [1.0, -(1.0 - a)], d, axis=0)
 
 
-def _endpoint_slope_coeffs(m, order):
-    """Weights w (m,) with slope at the newest sample = sum w_k s_k / dt (uniform samples).
+def _endpoint_slope_coeffs(m, order, deriv=1):
+    """Weights w (m,) with derivative at the newest sample = sum w_k s_k / dt^deriv (uniform).
 
     Least-squares polynomial of degree ``min(order, m - 1)`` through samples at
-    ``t = -(m - 1), ..., 0`` (in units of dt); its derivative at t = 0. For m = 1 the
-    weights are 0 (no rate from one sample); m = 2 is the backward difference.
+    ``t = -(m - 1), ..., 0`` (in units of dt); its ``deriv``-th derivative at t = 0 (1: the
+    slope, 2: the curvature). For m = 1 the slope weights are 0 (no rate from one sample);
+    m = 2 is the backward difference. Zero while the degree is below ``deriv``.
     """
-    if m < 2:
-        return np.zeros(m)
     deg = min(order, m - 1)
+    if m < 2 or deg < deriv:
+        return np.zeros(m)
     tk = np.arange(-(m - 1), 1, dtype=float)
     V = np.vander(tk, deg + 1, increasing=True)            # columns 1, t, t^2 ...
-    return np.linalg.pinv(V)[1]                             # coefficient of t = slope
+    return math.factorial(deriv) * np.linalg.pinv(V)[deriv]
 
 
 class SavGolRate:
@@ -322,6 +353,17 @@ class SavGolRate:
     below 1 % up to 6 Hz, -3 dB at about 27 Hz; white-noise gain ``sqrt(sum w^2) / dt``
     = 0.069 / dt (the 5 ms low-pass: 0.14 / dt).
 
+    With ``accel=True`` the same fit also gives the second derivative at the newest sample
+    (``accel`` after each :meth:`step`, :meth:`filter_accel` in batch; the curvature of the
+    fitted polynomial, :func:`scipy.signal.savgol_coeffs` with ``deriv=2``, tested). Window
+    25, order 2 at 1 kHz: exact for quadratics; the curvature of a quadratic fit is that of
+    the window's middle, so a delay of ``(window - 1) dt / 2`` = 12 ms; gain 1.000 at 1 Hz,
+    0.984 at 6 Hz, 0.917 at 14 Hz. Window 61, order 3 (:data:`SECOND_DERIVATIVE_SAVGOL`):
+    exact for cubics, no low-frequency delay; gain of the rate / second derivative 1.000 /
+    1.015 at 1 Hz, 1.10 / 1.39 at 6 Hz, 2.06 / 1.84 at 14 Hz (the end-point fit over-reads
+    the wheel-hop band); white-noise gains ``0.070 / dt`` and ``0.0055 / dt^2`` (docs/nn.md
+    "Second derivative").
+
     Parameters
     ----------
     window : int
@@ -330,11 +372,14 @@ class SavGolRate:
         Polynomial degree, 1 <= order < window.
     n : int
         Number of channels.
+    accel : bool
+        Also estimate the second derivative (m/s^2).
     """
 
     kind = 'savgol'
 
-    def __init__(self, window=DEFAULT_SAVGOL['window'], order=DEFAULT_SAVGOL['order'], n=2):
+    def __init__(self, window=DEFAULT_SAVGOL['window'], order=DEFAULT_SAVGOL['order'], n=2,
+                 accel=False):
         if int(window) != window or window < 2:
             raise ParameterError(f'Savitzky-Golay window must be an integer >= 2, got '
                                  f'{window!r}')
@@ -342,6 +387,12 @@ class SavGolRate:
             raise ParameterError(f'Savitzky-Golay order must be in [1, window), got {order!r}')
         self.window, self.order, self.n = int(window), int(order), int(n)
         self._w = [_endpoint_slope_coeffs(m, self.order) for m in range(self.window + 1)]
+        self.with_accel = bool(accel)
+        self._w2 = ([_endpoint_slope_coeffs(m, self.order, 2) for m in range(self.window + 1)]
+                    if accel else None)
+        # slope and curvature weights stacked: one product per step
+        self._w12 = ([np.vstack([w1, w2]) for w1, w2 in zip(self._w, self._w2, strict=True)]
+                     if accel else None)
         self.reset()
 
     @property
@@ -371,6 +422,7 @@ class SavGolRate:
         self._dt_last = 0.0
         self._uniform = 0          # consecutive equal intervals at the end of the history
         self.rate = np.zeros(self.n)
+        self.accel = np.zeros(self.n)
         if s is not None:
             self._push(0.0, np.asarray(s, dtype=float))
 
@@ -409,7 +461,11 @@ class SavGolRate:
         m = self._m
         hist, tk = self._recent(m)
         if self._uniform >= m - 2:                      # uniform: the FIR weights
-            self.rate = self._w[m] @ hist / dt
+            if self.with_accel:
+                both = self._w12[m] @ hist
+                self.rate, self.accel = both[0] / dt, both[1] / (dt * dt)
+            else:
+                self.rate = self._w[m] @ hist / dt
         else:                                           # actual stamps
             # slope of the least-squares polynomial at the newest stamp: e1' (V'V)^-1 V' h
             # (normal equations of a (deg+1)-square Gram matrix; V has full column rank for
@@ -429,6 +485,13 @@ class SavGolRate:
                 e1[1] = 1.0
                 w = V @ np.linalg.solve(V.T @ V, e1)
             self.rate = w @ hist / dt
+            if self.with_accel:                         # curvature: 2 x coefficient of tau^2
+                self.accel = np.zeros(self.n)
+                if deg >= 2:
+                    V = np.vander(tau, deg + 1, increasing=True)
+                    e2 = np.zeros(deg + 1)
+                    e2[2] = 2.0
+                    self.accel = (V @ np.linalg.solve(V.T @ V, e2)) @ hist / (dt * dt)
         return self.rate.copy()
 
     def filter(self, s, dt):
@@ -444,14 +507,31 @@ class SavGolRate:
             out[m - 1] = self._w[m] @ s[:m] / dt
         return out
 
+    def filter_accel(self, s, dt):
+        """Second derivatives (N, channels) of a uniform record; equals :meth:`step`'s
+        ``accel`` from a fresh history."""
+        from scipy.signal import lfilter
+        s = np.asarray(s, dtype=float)
+        w2 = _endpoint_slope_coeffs(self.window, self.order, 2)
+        out = lfilter(w2[::-1], [1.0], s, axis=0) / (dt * dt)
+        for m in range(1, min(self.window, len(s) + 1)):
+            out[m - 1] = _endpoint_slope_coeffs(m, self.order, 2) @ s[:m] / (dt * dt)
+        return out
 
-def make_rate_filter(spec, n=2):
-    """Rate estimator of a model file's ``rate_filter`` spec (dict) or a tau (float, s)."""
+
+def make_rate_filter(spec, n=2, accel=False):
+    """Rate estimator of a model file's ``rate_filter`` spec (dict) or a tau (float, s).
+
+    ``accel=True`` (features with the second derivative) needs a Savitzky-Golay spec.
+    """
+    if accel and not (isinstance(spec, dict) and spec.get('kind') == 'savgol'):
+        raise ParameterError(f'second-derivative features need a Savitzky-Golay rate '
+                             f'estimator, got {spec!r}')
     if spec is None or isinstance(spec, (int, float)):
         return RateFilter(DEFAULT_RATE_TAU_S if spec is None else float(spec), n)
     kind = spec.get('kind')
     if kind == 'savgol':
-        return SavGolRate(spec.get('window', 25), spec.get('order', 2), n)
+        return SavGolRate(spec.get('window', 25), spec.get('order', 2), n, accel=accel)
     if kind == 'lowpass1':
         return RateFilter(spec.get('tau', DEFAULT_RATE_TAU_S), n)
     raise ParameterError(f'unknown rate filter {spec!r}')

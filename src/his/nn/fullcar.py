@@ -1,155 +1,242 @@
-"""Beyond the thesis (its future work #4): one full-car network with articulation.
+"""Beyond the thesis (its future work #4): all seven mode ratios of the full car.
 
-A prototype, not the Chapter 4 method. The four body-dominated patterns of the corner
-deflections, bounce ``[+ + + +]``, pitch ``[+ + - -]``, roll ``[+ - + -]`` and articulation
-``[+ - - +]``, are the MEM modes ``body_bounce``, ``body_pitch``, ``body_roll`` and
-``articulation`` (a wheel mode of the rigid-body 7-DOF car, 14 Hz). Features: the joint
-decomposition of :mod:`his.nn.features` on the 7-DOF model, ``[D 0; 0 D] B c = [s; s_dot]``
-with the real and imaginary state eigenvectors of those four modes (8 x 8), and their MEM
-energies (pot., kin.) -> 8 scale-free inputs ``[sigma_i / S, (sigma_k,i - sigma_p,i) / S]``.
-One hidden layer (p = 45, tanh), 4 outputs regressed on the MEM ratios of the four modes
-among themselves (clipped at 0 and renormalised): no class discretisation.
+The four deflections alone cannot give the full-car MEM: the 7-DOF state has 14 numbers,
+the deflections and their rates 8, and the tyre deflections (the wheel-mode potential
+energy) and absolute velocities (the MEM's kinetic energy, eq 3.12) leave no trace in them
+(docs/nn.md). The issue allows the wheel-hub accelerations ``a_u`` (SuspensionMeasurement
+``hub_accel``), and with them the state is observable, model-based and without a road
+model:
 
-Data (7-DOF, 1 kHz, 4 s segments): body loads as for the planes (vertical force, pitch
-and roll moments, mixed on a random direction of the unit sphere's positive octant), plus on
-half of the segments a road warp ``A w(t) [+ - - +]`` band-limited to [5, 20] Hz, with a
-random amplitude up to 3 mm, which excites articulation. Accuracy: the section 4.8 protocol
-applied to each of the four ratios (samples whose true ratio is within 0.005 of 0.05..0.95).
+- tyre deflections from each wheel's equation of motion ``M_u a_u = -K_t (z_u - z_g)
+  + K_s s + C_s s_dot`` (7-DOF model, eq 3.6; no tyre damping):
+  ``delta = K_t^-1 (K_s s + C_s s_dot - M_u a_u)``;
+- displacements relative to the road-imposed static equilibrium (the MEM's ``X~``,
+  docs/mem.md "Ground input"): the elastic forces are ``K q - F_road x_g = D^T K_s s
+  + F_road delta`` (``K = D^T K_s D + F_road E`` exactly, checked), so
+  ``q~ = K^-1 (D^T K_s s + F_road delta)``;
+- absolute wheel velocities ``v_u`` from the hub accelerations by a leaky trapezoidal
+  integrator (:class:`HubVelocity`, time constant ``hub_tau`` = 3 s: cut-off 0.053 Hz,
+  phase lead 2.3 deg at 1.3 Hz; an accelerometer bias b gives a velocity error b tau),
+  and the body velocities from the corner velocities ``L^T q_b' = s_dot + v_u`` (least
+  squares, 4 corners, 3 body coordinates).
+
+So ``X^ = G zeta`` with ``zeta = [s, s_dot, a_u, v_u]`` (16) and a fixed (14, 16) matrix
+``G``; with exact rates and velocities the MEM of ``X^`` is the MEM of the true state
+(unit test). Every mode energy (eqs 3.12-3.13) is then a quadratic form of ``zeta``
+(``A`` potential, ``B`` kinetic, (7, 16, 16)). Network inputs (14, scale-free):
+``[e_i / E, (e_k,i - e_p,i) / E]``; one hidden layer of 45 tanh units (the plane networks'
+architecture) regresses the seven MEM ratios ``eta_i`` (eq 3.16; output clipped at 0 and
+renormalised). The network absorbs the rate estimator's and the integrator's response.
+Rates: the causal Savitzky-Golay estimator with 11 samples, order 3 (1 kHz: 0.3 % gain
+error at the 14 Hz wheel modes, where the plane models' 25-sample quadratic over-reads by
+31 %).
+
+Data and excitation design: :mod:`his.nn.fullcar_data`.
 """
 
 import hashlib
 import json
+import warnings
 import zipfile
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import lfilter
 
+from his.errors import DimensionError, ParameterError
 from his.mem import MotionModeEnergy
-from his.mem.modes import mode_index
+from his.mem.modes import MODE_NAMES
 from his.models import build_model
-from his.nn.data import _bandlimited, _discrete
-from his.nn.features import DEFAULT_SAVGOL, make_rate_filter
+from his.nn.features import make_rate_filter
 from his.nn.network import PlaneNetwork, from_sklearn
 
-MODES = ('body_bounce', 'body_pitch', 'body_roll', 'articulation')
+MODES = MODE_NAMES
 FORMAT = 'his-nn-full-car'
-VERSION = 1
+VERSION = 2
 DEFAULT_FULLCAR_MODEL = (Path(__file__).resolve().parent.parent / 'data' / 'nn'
                          / 'mode_ratio_fullcar_suv.npz')
-WARP = np.array([1.0, -1.0, -1.0, 1.0])
+#: Rate estimator of the full-car features (see the module docstring).
+FULLCAR_RATES = {'kind': 'savgol', 'window': 11, 'order': 3}
+DEFAULT_HUB_TAU_S = 3.0
+#: Training settings of the shipped file.
+FULLCAR_DEFAULTS = {'segments': 192, 'duration_s': 4.0, 'dt_s': 1e-3, 'epochs': 150,
+                    'samples': 150_000, 'hub_tau_s': DEFAULT_HUB_TAU_S,
+                    'rate_filter': dict(FULLCAR_RATES)}
+
+
+
+class HubVelocity:
+    """Wheel velocities from hub accelerations: leaky trapezoidal integration.
+
+    ``v_k = lam v_(k-1) + dt / 2 (a_k + a_(k-1))``, ``lam = exp(-dt / tau)``: the integral
+    ``1 / s`` high-passed by ``tau s / (1 + tau s)`` (cut-off ``1 / (2 pi tau)``); starts at
+    rest (v = 0, previous acceleration = 0).
+
+    Parameters
+    ----------
+    tau : float
+        Time constant (s), > 0.
+    n : int
+        Channels.
+    """
+
+    def __init__(self, tau=DEFAULT_HUB_TAU_S, n=4):
+        if not (np.isfinite(tau) and tau > 0):
+            raise ParameterError(f'hub velocity tau must be > 0 s, got {tau!r}')
+        self.tau, self.n = float(tau), int(n)
+        self.reset()
+
+    def reset(self):
+        self.v = np.zeros(self.n)
+        self.a_prev = np.zeros(self.n)
+
+    def step(self, a, dt):
+        """Velocity (n,) (m/s) after acceleration sample a (n,) (m/s^2), dt (s) later."""
+        a = np.asarray(a, dtype=float)
+        self.v = np.exp(-dt / self.tau) * self.v + 0.5 * dt * (a + self.a_prev)
+        self.a_prev = a.copy()
+        return self.v.copy()
+
+    def filter(self, a, dt):
+        """Batch form on a uniform record a (N, n); equals repeated :meth:`step`."""
+        lam = np.exp(-dt / self.tau)
+        return lfilter([0.5 * dt, 0.5 * dt], [1.0, -lam], np.asarray(a, dtype=float), axis=0)
+
+
+def _check_structure(model):
+    """The observer needs ``K = D^T K_s D + F_road E``, ``C = D^T C_s D`` (eq 3.6)."""
+    n, nb = model.n, model.n_body
+    D = np.hstack([model.L.T, -np.eye(model.n_wheels)])
+    E = np.zeros((model.n_wheels, n))
+    E[:, nb:] = np.eye(model.n_wheels)
+    scale = np.abs(model.K).max()
+    if (np.abs(model.K - D.T @ model.K_s @ D - model.F_road @ E).max() > 1e-9 * scale
+            or np.abs(model.C - D.T @ model.C_s @ D).max() > 1e-9 * np.abs(model.C).max()):
+        raise ParameterError(f'{model.params.name}: the full-car observer needs corner springs '
+                             f'and dampers only (no anti-roll or tyre damping terms)')
+    return D
 
 
 class FullCarFeatures:
-    """Joint features of the four deflection patterns on the 7-DOF model."""
+    """State reconstruction ``X^ = G zeta`` and the seven mode-energy quadratic forms.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        Full-car set.
+
+    Attributes
+    ----------
+    G : ndarray, shape (14, 16)
+        ``X^ = [q~, q_dot] = G [s, s_dot, a_u, v_u]``.
+    A, B : ndarray, shape (7, 16, 16)
+        Potential and kinetic energy of mode ``MODES[i]``: ``zeta^T A_i zeta`` (J).
+    """
 
     def __init__(self, vehicle):
-        self.model = build_model(vehicle)
-        self.mem = MotionModeEnergy(self.model)
-        m, n = self.model, self.model.n
+        if vehicle.layout != 'full_car':
+            raise ParameterError(f'the full-car classifier needs a full_car set, got '
+                                 f'{vehicle.layout}')
+        self.model = m = build_model(vehicle)
+        self.mem = MotionModeEnergy(m)
+        self.D = _check_structure(m)
+        n, nb, nw = m.n, m.n_body, m.n_wheels
+        kt_inv = np.linalg.inv(m.K_t)
+        # delta = Kt^-1 (Ks s + Cs s_dot - Mu a_u); q~ = K^-1 (D^T Ks s + F_road delta)
+        d_of = np.hstack([kt_inv @ m.K_s, kt_inv @ m.C_s, -kt_inv @ m.M_u, np.zeros((nw, nw))])
+        f_of = np.hstack([self.D.T @ m.K_s, np.zeros((n, 3 * nw))]) + m.F_road @ d_of
+        G = np.zeros((2 * n, 4 * nw))
+        G[:n] = np.linalg.solve(m.K, f_of)
+        # body velocities: L^T q_b' = s_dot + v_u (least squares); wheel velocities v_u
+        lt_pinv = np.linalg.pinv(m.L.T)
+        G[n:n + nb, nw:2 * nw] = lt_pinv
+        G[n:n + nb, 3 * nw:] = lt_pinv
+        G[n + nb:, 3 * nw:] = np.eye(nw)
+        self.G = G
         modes = self.mem.modes
-        cols = [modes.column_of(name) for name in MODES]
         v = modes.eigenvectors()
-        basis = np.hstack([np.stack([v[:, c].real, v[:, c].imag], 1) for c in cols])
-        D = np.hstack([m.L.T, -np.eye(4)])
-        H = np.zeros((8, 2 * n))
-        H[:4, :n], H[4:, n:] = D, D
-        R = np.linalg.solve(H @ basis, np.eye(8))
-        self.D = D
-        self.A, self.B = np.zeros((4, 8, 8)), np.zeros((4, 8, 8))
-        for i in range(4):
-            Gi = basis[:, 2 * i:2 * i + 2] @ R[2 * i:2 * i + 2]
+        basis = np.empty((2 * n, 2 * n))
+        basis[:, 0::2], basis[:, 1::2] = v.real, v.imag
+        P = np.linalg.inv(basis)
+        self.A, self.B = np.zeros((7, 4 * nw, 4 * nw)), np.zeros((7, 4 * nw, 4 * nw))
+        for i, name in enumerate(MODES):
+            c = modes.column_of(name)
+            Gi = basis[:, 2 * c:2 * c + 2] @ P[2 * c:2 * c + 2] @ G     # mode i's part of X^
             self.A[i] = 0.5 * Gi[:n].T @ m.K @ Gi[:n]
             self.B[i] = 0.5 * Gi[n:].T @ m.M @ Gi[n:]
 
-    def inputs(self, s, s_dot, A=None, B=None):
-        """Inputs (N, 8) from deflections and rates (N, 4)."""
-        A = self.A if A is None else A
-        B = self.B if B is None else B
-        return fullcar_inputs(np.hstack([s, s_dot]), A, B)
+    def state(self, zeta):
+        """Reconstructed states ``X^`` (N, 14) of ``zeta`` (N, 16)."""
+        return _as_zeta(zeta) @ self.G.T
 
 
-def fullcar_inputs(z, A, B):
-    pot = np.einsum('ni,kij,nj->nk', z, A, z)
-    kin = np.einsum('ni,kij,nj->nk', z, B, z)
+def _as_zeta(zeta):
+    z = np.atleast_2d(np.asarray(zeta, dtype=float))
+    if z.ndim != 2 or z.shape[1] != 16:
+        raise DimensionError(f'full-car inputs zeta = [s, s_dot, a_u, v_u] must have shape '
+                             f'(N, 16), got {np.shape(zeta)}')
+    return z
+
+
+def fullcar_energies(zeta, A, B):
+    """Potential and kinetic mode energies (N, 7) each (J) of ``zeta`` (N, 16)."""
+    z = _as_zeta(zeta)
+    return (np.einsum('ni,kij,nj->nk', z, A, z), np.einsum('ni,kij,nj->nk', z, B, z))
+
+
+def fullcar_inputs(zeta, A, B):
+    """Network inputs (N, 14): ``[e_i / E, (e_k,i - e_p,i) / E]``; zeros where E = 0."""
+    pot, kin = fullcar_energies(zeta, A, B)
     tot = (pot + kin).sum(axis=1, keepdims=True)
     inv = np.where(tot > 0, 1.0 / np.where(tot > 0, tot, 1.0), 0.0)
     return np.hstack([(pot + kin) * inv, (kin - pot) * inv])
 
 
-def mem_four_ratios(res):
-    e = res.energy[:, [mode_index(m) for m in MODES]]
-    tot = e.sum(axis=1, keepdims=True)
-    return np.divide(e, tot, out=np.zeros_like(e), where=tot > 0)
-
-
-def simulate_full(feats, rng, n_segments=96, duration=4.0, dt=1e-3, settle=0.5,
-                  rate_filter=None):
-    """Samples (s, s_dot, 4 MEM ratios) of the 7-DOF car under loads and road warp."""
-    m = feats.model
-    n = m.n
-    Ad, Bd = _discrete(m, dt)
-    n_t = int(round(duration / dt))
-    w = [_bandlimited(rng, n_segments, n_t, dt, 0.2, 4.0) for _ in range(3)]
-    direction = np.abs(rng.normal(size=(n_segments, 3)))
-    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    pick = rng.integers(0, 4, n_segments)          # a quarter: one pure load direction
-    for k in np.flatnonzero(pick < 3):
-        direction[k] = np.eye(3)[pick[k]] if rng.uniform() < 0.5 else direction[k]
-    scale = np.diag(m.K[:3, :3]) * np.array([0.01, 0.01 / 1.4, 0.01 / 0.575])
-    loads = np.stack([direction[:, j:j + 1] * w[j] * scale[j] for j in range(3)], axis=2)
-    warp_amp = 0.003 * rng.uniform(size=n_segments) * (rng.uniform(size=n_segments) < 0.5)
-    ww = _bandlimited(rng, n_segments, n_t, dt, 5.0, 20.0) * warp_amp[:, None]
-    zg = ww[:, :, None] * WARP
-    U = np.concatenate([zg, loads], axis=2)
-    X = np.zeros((n_segments, n_t, 2 * n))
-    x = np.zeros((n_segments, 2 * n))
-    for k in range(n_t):
-        X[:, k] = x
-        x = x @ Ad.T + U[:, k] @ Bd.T
-    s = X[..., :n] @ feats.D.T
-    filt = make_rate_filter(rate_filter, 4)     # None: the 5 ms low-pass (first model)
-    sd = np.stack([filt.filter(s[i], dt) for i in range(n_segments)])
-    keep = slice(int(round(settle / dt)), n_t)
-    res = feats.mem.compute(X[:, keep].reshape(-1, 2 * n), zg[:, keep].reshape(-1, 4))
-    return s[:, keep].reshape(-1, 4), sd[:, keep].reshape(-1, 4), mem_four_ratios(res)
+def feature_ratios(zeta, A, B):
+    """MEM ratios (N, 7) of the reconstructed state alone (no network)."""
+    return fullcar_inputs(zeta, A, B)[:, :7]
 
 
 def predict(net, x):
+    """Seven ratios (N, 7) from inputs x: outputs clipped at 0, renormalised (1/7 if all 0)."""
     y = np.clip(net.forward(x), 0.0, None)
     tot = y.sum(axis=1, keepdims=True)
-    return np.where(tot > 0, y / np.where(tot > 0, tot, 1.0), 0.25)
+    return np.where(tot > 0, y / np.where(tot > 0, tot, 1.0), 1.0 / y.shape[1])
 
 
-def train_fullcar(vehicle, seed=0, segments=128, epochs=150, per_sample=60_000,
-                  rate_filter=None):
-    """Train the full-car network; returns (meta, PlaneNetwork, A, B).
+def train_fullcar(vehicle, seed=0, settings=None, progress=None):
+    """Train the full-car network; returns ``(meta, PlaneNetwork, A, B, G)``.
 
-    ``rate_filter``: the rate estimator spec (default the plane models' Savitzky-Golay one,
-    :data:`his.nn.features.DEFAULT_SAVGOL`), stored in the meta and used by
-    :func:`accuracy_fullcar`. The shipped file is
-    ``save_fullcar(DEFAULT_FULLCAR_MODEL, *train_fullcar(load_vehicle('suv_table3_2')))``.
+    ``settings`` overrides :data:`FULLCAR_DEFAULTS`. ``progress(1)`` after each epoch. The
+    shipped file is ``save_fullcar(DEFAULT_FULLCAR_MODEL, *train_fullcar(suv))``.
     """
-    rate_filter = dict(DEFAULT_SAVGOL) if rate_filter is None else rate_filter
-    import warnings
-
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPRegressor
+
+    from his.nn.fullcar_data import simulate_full
+    cfg = dict(FULLCAR_DEFAULTS, **(settings or {}))
     feats = FullCarFeatures(vehicle)
     rng = np.random.default_rng([seed, 7])
-    s, sd, ratio = simulate_full(feats, rng, n_segments=segments, rate_filter=rate_filter)
-    idx = rng.choice(len(ratio), min(per_sample, len(ratio)), replace=False)
-    x = feats.inputs(s[idx], sd[idx])
+    data = simulate_full(feats, rng, n_segments=cfg['segments'], duration=cfg['duration_s'],
+                         dt=cfg['dt_s'], rate_filter=cfg['rate_filter'],
+                         hub_tau=cfg['hub_tau_s'])
+    idx = np.sort(rng.choice(len(data.ratio), min(cfg['samples'], len(data.ratio)),
+                             replace=False))
+    x = fullcar_inputs(data.zeta[idx], feats.A, feats.B)
     net = MLPRegressor(hidden_layer_sizes=(45,), activation='tanh', learning_rate_init=3e-3,
-                       batch_size=256, max_iter=epochs, random_state=seed, tol=0.0,
-                       n_iter_no_change=10 ** 6)
+                       batch_size=256, max_iter=1, warm_start=True, random_state=int(seed),
+                       tol=0.0)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', ConvergenceWarning)
-        net.fit(x, ratio[idx])
+        for _ in range(int(cfg['epochs'])):
+            net.fit(x, data.ratio[idx])
+            if progress is not None:
+                progress(1)
     meta = {'format': FORMAT, 'version': VERSION, 'vehicle': vehicle.name,
             'vehicle_digest': vehicle.digest(), 'modes': list(MODES), 'seed': int(seed),
-            'segments': segments, 'epochs': epochs, 'samples': int(len(idx)),
-            'rate_filter': rate_filter}
-    return meta, from_sklearn(net), feats.A, feats.B
+            'settings': cfg, 'samples': int(len(idx)), 'rate_filter': cfg['rate_filter'],
+            'hub_tau_s': cfg['hub_tau_s'], 'inputs': ['s', 's_dot', 'hub_accel', 'hub_vel']}
+    return meta, from_sklearn(net), feats.A, feats.B, feats.G
 
 
 def _digest(arrays):
@@ -160,8 +247,9 @@ def _digest(arrays):
     return h.hexdigest()
 
 
-def save_fullcar(path, meta, net, A, B):
-    arrays = dict(net.arrays('net.'), A=A, B=B)
+def save_fullcar(path, meta, net, A, B, G):
+    """Write a full-car model file (``.npz``, JSON meta with the arrays' SHA-256)."""
+    arrays = dict(net.arrays('net.'), A=A, B=B, G=G)
     meta = dict(meta, sha256=_digest(arrays))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with open(path, 'wb') as fh:
@@ -169,6 +257,11 @@ def save_fullcar(path, meta, net, A, B):
 
 
 def load_fullcar(path=None, vehicle=None):
+    """Read and check a full-car model file; returns ``(meta, net, A, B, G)``.
+
+    Raises :class:`his.nn.modelfile.ModelFileError` for an unreadable file, another format
+    or version, a checksum mismatch, inconsistent shapes or another vehicle.
+    """
     from his.nn.modelfile import ModelFileError
     path = Path(DEFAULT_FULLCAR_MODEL if path is None else path)
     try:
@@ -177,36 +270,122 @@ def load_fullcar(path=None, vehicle=None):
         meta = json.loads(str(data.pop('meta')))
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
         raise ModelFileError(f'full-car model {path} is unreadable: {exc}') from None
-    if meta.get('format') != FORMAT or meta.get('version') != VERSION:
-        raise ModelFileError(f'{path} is not a {FORMAT} v{VERSION} model')
+    if not isinstance(meta, dict) or meta.get('format') != FORMAT:
+        raise ModelFileError(f'{path} is not a {FORMAT} model file')
+    if meta.get('version') != VERSION:
+        raise ModelFileError(f'{path}: full-car model version {meta.get("version")!r} is not '
+                             f'supported (expected {VERSION}); retrain it')
     if meta.get('sha256') != _digest(data):
         raise ModelFileError(f'{path}: array checksum mismatch (the file is corrupt)')
     if vehicle is not None and meta.get('vehicle_digest') != vehicle.digest():
         raise ModelFileError(f'{path} was trained for {meta.get("vehicle")!r}, not '
                              f'{vehicle.name!r}')
-    return meta, PlaneNetwork.from_arrays(data, 'net.'), data['A'], data['B']
+    try:
+        net = PlaneNetwork.from_arrays(data, 'net.')
+        A, B, G = data['A'], data['B'], data['G']
+    except KeyError as exc:
+        raise ModelFileError(f'{path}: missing array {exc}') from None
+    if (A.shape != (7, 16, 16) or B.shape != A.shape or G.shape != (14, 16)
+            or net.w_hidden.shape[1] != 14 or net.w_out.shape[0] != 7):
+        raise ModelFileError(f'{path}: arrays have inconsistent shapes')
+    return meta, net, A, B, G
 
 
-def accuracy_fullcar(vehicle, path=None, seed=20_000, n_samples=4000, segments=96):
-    """Section 4.8 protocol per mode ratio: dict mode -> stats (see evaluate._stats)."""
+class FullCarClassifier:
+    """Seven mode ratios from deflections and hub accelerations (batch, uniform records).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        Model file (default: the shipped one).
+    vehicle : VehicleParams, optional
+        Checked against the file's vehicle digest.
+    """
+
+    def __init__(self, path=None, vehicle=None):
+        self.meta, self.net, self.A, self.B, self.G = load_fullcar(path, vehicle)
+
+    def zeta(self, deflection, hub_accel, dt):
+        """``[s, s_dot, a_u, v_u]`` (N, 16) of records deflection, hub_accel (N, 4)."""
+        s, a = np.asarray(deflection, dtype=float), np.asarray(hub_accel, dtype=float)
+        if s.ndim != 2 or s.shape[1] != 4 or a.shape != s.shape:
+            raise DimensionError(f'deflection and hub_accel must both have shape (N, 4), got '
+                                 f'{s.shape} and {a.shape}')
+        sd = make_rate_filter(self.meta['rate_filter'], 4).filter(s, dt)
+        vu = HubVelocity(self.meta['hub_tau_s'], 4).filter(a, dt)
+        return np.hstack([s, sd, a, vu])
+
+    def ratios_of(self, zeta):
+        """Seven ratios (N, 7), ``MODES`` order, of inputs zeta (N, 16)."""
+        return predict(self.net, fullcar_inputs(zeta, self.A, self.B))
+
+    def estimate(self, deflection, hub_accel, dt):
+        """Seven ratios (N, 7) of uniformly sampled records (m, m/s^2; dt in s)."""
+        return self.ratios_of(self.zeta(deflection, hub_accel, dt))
+
+
+def accuracy_fullcar(vehicle, path=None, seed=20_000, n_samples=4000, segments=192):
+    """Section 4.8 protocol per mode ratio on fresh data.
+
+    Returns dict mode -> stats (:func:`his.nn.evaluate._stats`) of the network, with
+    ``feature_only`` (the reconstructed-state MEM alone) and ``classes_covered``.
+    """
     from his.nn.evaluate import _stats
-    meta, net, A, B = load_fullcar(path, vehicle)
+    from his.nn.fullcar_data import simulate_full
+    clf = FullCarClassifier(path, vehicle)
     feats = FullCarFeatures(vehicle)
-    s, sd, ratio = simulate_full(feats, np.random.default_rng([seed, 7]), n_segments=segments,
-                                 rate_filter=meta.get('rate_filter'))
-    pred = predict(net, fullcar_inputs(np.hstack([s, sd]), A, B))
+    data = simulate_full(feats, np.random.default_rng([seed, 7]), n_segments=segments,
+                         rate_filter=clf.meta['rate_filter'], hub_tau=clf.meta['hub_tau_s'])
+    pred = clf.ratios_of(data.zeta)
+    plain = feature_ratios(data.zeta, clf.A, clf.B)
     out = {}
     rng = np.random.default_rng(seed)
     centres = np.arange(0.05, 1.0, 0.1)
+    per = int(np.ceil(n_samples / len(centres)))
     for j, mode in enumerate(MODES):
-        idx = np.concatenate([
-            rng.permutation(np.flatnonzero(np.abs(ratio[:, j] - c) <= 0.005))[
-                :int(np.ceil(n_samples / len(centres)))] for c in centres])
+        near = [np.flatnonzero(np.abs(data.ratio[:, j] - c) <= 0.005) for c in centres]
+        idx = np.concatenate([rng.permutation(c)[:per] for c in near])
         idx = rng.permutation(idx)[:n_samples]
         if len(idx) == 0:
             out[mode] = {'n': 0}
             continue
-        out[mode] = _stats(pred[idx, j] - ratio[idx, j])
-        out[mode]['classes_covered'] = int(sum(
-            np.any(np.abs(ratio[:, j] - c) <= 0.005) for c in centres))
+        out[mode] = _stats(pred[idx, j] - data.ratio[idx, j])
+        out[mode]['feature_only'] = _stats(plain[idx, j] - data.ratio[idx, j])
+        out[mode]['classes_covered'] = int(sum(len(c) >= per for c in near))
+    return out
+
+
+def validation_fullcar(vehicle, path=None, cases=None, min_energy=1e-6):
+    """The section 4.7 cases on the 10-DOF car: the seven ratios against the 7-DOF MEM.
+
+    Hub accelerations: central differences of the 10-DOF wheel velocities (the plant node
+    publishes the model's own ``q_ddot``). Per case: RMS of the seven ratio differences and
+    the share of samples on which both name the same dominant mode of the seven (samples
+    with MEM energy below ``min_energy`` J left out). dict case -> summary, or
+    ``{'missing': reason}``.
+    """
+    from his.nn.evaluate import VALIDATION_CASES
+    clf = FullCarClassifier(path, vehicle)
+    model = build_model(vehicle)
+    out = {}
+    for name in cases or VALIDATION_CASES:
+        try:
+            from his.scenarios import run_scenario
+            run = run_scenario(name)
+        except (ImportError, AttributeError) as exc:
+            out[name] = {'missing': str(exc)}
+            continue
+        tr, dt = run.trajectory, run.dt
+        s = model.corner_deflection(tr.q7)
+        a_u = np.gradient(tr.q7_dot[:, model.n_body:], dt, axis=0)
+        pred = clf.estimate(s, a_u, dt)
+        mem = run.mem.ratio[:, [list(MODE_NAMES).index(k) for k in MODES]]
+        live = run.mem.total > min_energy
+        diff = pred[live] - mem[live]
+        agree = float(np.mean(np.argmax(pred[live], 1) == np.argmax(mem[live], 1)))
+        out[name] = {'samples': int(live.sum()),
+                     'rms_ratio_difference': float(np.sqrt(np.mean(diff ** 2))),
+                     'dominant_agreement': agree,
+                     'max_abs_difference': dict(zip(MODES, np.abs(diff).max(axis=0).tolist(),
+                                                    strict=True))}
     return out

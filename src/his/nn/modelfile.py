@@ -112,7 +112,9 @@ def load_model(path=None, vehicle=None):
         for name in PLANES:
             net = PlaneNetwork.from_arrays(data, f'{name}.')
             A, B = data[f'{name}.A'], data[f'{name}.B']
-            if A.shape != (2, 4, 4) or B.shape != (2, 4, 4) or net.w_out.shape[0] != 11 \
+            if A.shape not in ((2, 4, 4), (2, 6, 6)) or B.shape != A.shape \
+                    or A.shape[1] // 2 - 1 != meta.get('derivatives', 1) \
+                    or net.w_out.shape[0] != 11 \
                     or net.w_hidden.shape[0] != net.w_out.shape[1]:
                 raise ModelFileError(f'{path}: plane {name!r} arrays have inconsistent shapes')
             planes[name] = (net, A, B)

@@ -12,7 +12,12 @@ import numpy as np
 from his.models.linear import pitch_half_car, roll_half_car
 from his.nn import interpret
 from his.nn.data import class_balanced, ratio_balanced, simulate_plane
-from his.nn.features import DEFAULT_RATE_TAU_S, DEFAULT_SAVGOL, PlaneFeatures
+from his.nn.features import (
+    DEFAULT_RATE_TAU_S,
+    DEFAULT_SAVGOL,
+    SECOND_DERIVATIVE_SAVGOL,
+    PlaneFeatures,
+)
 from his.nn.network import train_network
 from his.params.vehicle import vehicle_from_mapping
 
@@ -21,13 +26,18 @@ from his.params.vehicle import vehicle_from_mapping
 #: ``per_bin`` samples in each of ``bins`` ratio bins, read with the ``'segment'``
 #: interpretation) or ``'class'`` (the thesis's class codes of the samples within
 #: ``half_width`` of a class, ``per_class`` per class, read with ``'floor'``).
+#: ``derivatives``: 2 (default) fits the features on ``[s, s_dot, s_ddot]``, 1 on
+#: ``[s, s_dot]`` (the second shipped model); only the fitted features use 2.
 DEFAULTS = {'segments': 256, 'duration_s': 4.0, 'dt_s': 1e-3, 'per_class': 2000,
             'half_width': 0.01, 'epochs': 200, 'feature_kind': 'fitted',
-            'rate_filter': dict(DEFAULT_SAVGOL), 'targets': 'interpolated', 'bins': 20,
-            'per_bin': 4400}
+            'rate_filter': dict(SECOND_DERIVATIVE_SAVGOL), 'targets': 'interpolated', 'bins': 20,
+            'per_bin': 4400, 'derivatives': 2}
 #: Settings of the first shipped model (5 ms low-pass rates, class targets).
 LEGACY = {'rate_filter': {'kind': 'lowpass1', 'tau': DEFAULT_RATE_TAU_S}, 'targets': 'class',
-          'feature_kind': 'joint'}
+          'feature_kind': 'joint', 'derivatives': 1}
+#: Settings of the second shipped model (fitted features of s and s_dot only, 25-sample
+#: quadratic Savitzky-Golay rates).
+FIRST_DERIVATIVE = {'derivatives': 1, 'rate_filter': dict(DEFAULT_SAVGOL)}
 TARGETS = ('interpolated', 'class')
 
 
@@ -73,7 +83,9 @@ def make_plane_data(features, seed, settings):
     rng = np.random.default_rng(seed)
     return simulate_plane(features, rng, n_segments=settings['segments'],
                           duration=settings['duration_s'], dt=settings['dt_s'],
-                          rate_filter=settings.get('rate_filter'))
+                          rate_filter=settings.get('rate_filter'),
+                          derivatives=settings.get('derivatives', 1),
+                          noise_m=settings.get('deflection_noise_m', 0.0))
 
 
 def train_model(vehicle, seed=0, settings=None, progress=None):
@@ -99,14 +111,19 @@ def train_model(vehicle, seed=0, settings=None, progress=None):
     if cfg['targets'] not in TARGETS:
         from his.errors import ParameterError
         raise ParameterError(f'targets {cfg["targets"]!r} must be one of {TARGETS}')
+    if cfg['feature_kind'] != 'fitted':
+        cfg['derivatives'] = 1                 # the second derivative enters through the fit
+    if cfg['derivatives'] not in (1, 2):
+        from his.errors import ParameterError
+        raise ParameterError(f'derivatives {cfg["derivatives"]!r} must be 1 or 2')
     feats = plane_features(vehicle, cfg['feature_kind'])
     planes, stats = {}, {}
     tick = (lambda: progress(1)) if progress else None
     for k, (name, f) in enumerate(feats.items()):
         data = make_plane_data(f, [seed, k, 0], cfg)
         if cfg['feature_kind'] == 'fitted':
-            f.fit(np.hstack([data.s, data.s_dot]), data.coef)
-            data.x, data.total = f.inputs(data.s, data.s_dot)
+            f.fit(data.z, data.coef)
+            data.x, data.total = f.inputs(data.s, data.s_dot, data.s_ddot)
         rng = np.random.default_rng([seed, k, 1])
         if cfg['targets'] == 'class':
             idx, lab, counts = class_balanced(data, rng, interpret.RATIO_CLASSES,
@@ -127,6 +144,7 @@ def train_model(vehicle, seed=0, settings=None, progress=None):
     meta = {'vehicle': vehicle.name, 'vehicle_digest': vehicle.digest(),
             'plane_digests': {'pitch': hp.digest(), 'roll': hr.digest()},
             'feature_kind': cfg['feature_kind'], 'rate_tau_s': DEFAULT_RATE_TAU_S,
+            'derivatives': cfg['derivatives'],
             'rate_filter': cfg['rate_filter'],
             'interpretation': 'segment' if cfg['targets'] == 'interpolated' else 'floor',
             'dt_s': cfg['dt_s'], 'seed': int(seed), 'settings': cfg, 'training': stats,

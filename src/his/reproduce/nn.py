@@ -3,11 +3,13 @@
 Rows ``{finding, thesis, ours, difference, ok, note}``: the accuracy protocol of
 Section 4.8 per plane, and the four validation cases of Section 4.7 on the 10-DOF car
 (dominant-mode agreement with the MEM; the thesis shows figures only, so its column
-states the claim). ``args.quick`` (if present) runs the protocol on 1000 samples.
+states the claim), and beyond the thesis (future work #4) the full-car classifier's
+protocol per mode ratio. ``args.quick`` (if present) runs the protocols on 1000 samples.
 """
 
 from his.nn.classifier import ModeRatioClassifier
 from his.nn.evaluate import GOAL_AGREEMENT, GOAL_CI, THESIS_ACCURACY, accuracy, validation
+from his.nn.fullcar import accuracy_fullcar
 from his.params import load_vehicle
 
 
@@ -45,4 +47,18 @@ def run(args=None):
             f'{100 * agree:.1f} % agree, RMS {st["rms_ratio_difference"]:.3f}',
             f'{100 * (agree - GOAL_AGREEMENT):+.1f} % vs goal {100 * GOAL_AGREEMENT:.0f} %',
             agree >= GOAL_AGREEMENT, f'plant {st["plant"]}, {st["samples"]} samples'))
+    for mode, st in accuracy_fullcar(vehicle, n_samples=n).items():
+        if not st.get('n'):
+            rows.append(_row(f'future work #4: full-car {mode} ratio', 'not done', 'no samples',
+                             '', False))
+            continue
+        lo, hi = st['ci95']
+        flo, fhi = st['feature_only']['ci95']
+        rows.append(_row(
+            f'future work #4: full-car {mode} ratio error, {st["n"]} between-class samples',
+            'not done (future work)',
+            f'mean {100 * st["mean"]:+.2f} %, 95 % [{100 * lo:+.1f}, {100 * hi:+.1f}] %',
+            f'goal +-{100 * GOAL_CI:.1f} %', st['within_goal'],
+            f'deflections + hub accelerations; reconstructed-state MEM alone '
+            f'[{100 * flo:+.1f}, {100 * fhi:+.1f}] %'))
     return rows

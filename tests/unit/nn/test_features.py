@@ -179,3 +179,74 @@ def test_fitted_features_recover_the_joint_map_on_body_mode_states(plane):
     assert f.kind == 'fitted'
     np.testing.assert_allclose(f.R, joint.R, rtol=1e-6, atol=1e-9 * np.abs(joint.R).max())
     np.testing.assert_allclose(f.A, joint.A, rtol=1e-6, atol=1e-9 * np.abs(joint.A).max())
+
+
+def test_savgol_second_derivative_is_scipys_exact_on_quadratics_and_as_documented():
+    from scipy.signal import savgol_coeffs
+    dt, f = 1e-3, SavGolRate(25, 2, accel=True)
+    ref = savgol_coeffs(25, 2, deriv=2, delta=dt, pos=24, use='dot')   # causal endpoint
+    np.testing.assert_allclose(f._w2[25] / dt ** 2, ref, rtol=1e-9)
+    rng = np.random.default_rng(3)
+    s = np.cumsum(rng.normal(size=(80, 2)), axis=0)
+    acc = []
+    for x in s:
+        f.step(x, dt)
+        acc.append(f.accel.copy())
+    np.testing.assert_allclose(acc, SavGolRate(25, 2).filter_accel(s, dt), rtol=1e-9,
+                               atol=1e-6)
+    # jittered stamps: the fit of the actual times, exact on a quadratic
+    t = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 60))
+    q = np.stack([1 + 2 * t - 30 * t ** 2, -0.5 * t + 4 * t ** 2], axis=1)
+    g = SavGolRate(25, 2, accel=True)
+    for x, h in zip(q, np.r_[0.0, np.diff(t)], strict=True):
+        g.step(x, h)
+    np.testing.assert_allclose(g.accel, [-60.0, 8.0], rtol=1e-6)
+    # docstring: gain 1.000 / 0.984 / 0.917 at 1 / 6 / 14 Hz, delay (25 - 1) dt / 2 = 12 ms
+    w2 = f._w2[25]
+    for hz, gain in ((1.0, 1.000), (6.0, 0.984), (14.0, 0.917)):
+        h = np.exp(-2j * np.pi * hz * dt * np.arange(24, -1, -1)) @ w2 / dt ** 2
+        h /= -(2 * np.pi * hz) ** 2
+        assert abs(h) == pytest.approx(gain, abs=1e-3)
+        if hz == 1.0:
+            assert -np.angle(h) / (2 * np.pi * hz) == pytest.approx(0.012, rel=1e-3)
+    with pytest.raises(ParameterError, match='Savitzky-Golay'):
+        make_rate_filter({'kind': 'lowpass1', 'tau': 5e-3}, accel=True)
+
+
+def test_cubic_61_sample_estimator_as_documented():
+    # features.SECOND_DERIVATIVE_SAVGOL docstring / docs/nn.md "Rates": rate gain 1.000,
+    # 1.10, 2.06 and s_ddot gain 1.015, 1.39, 1.84 at 1, 6, 14 Hz; exact on cubics
+    from his.nn.features import SECOND_DERIVATIVE_SAVGOL
+    dt = 1e-3
+    f = make_rate_filter(SECOND_DERIVATIVE_SAVGOL, 1, accel=True)
+    assert (f.window, f.order) == (61, 3)
+    k = np.arange(60, -1, -1)
+    for hz, g1, g2 in ((1.0, 1.000, 1.015), (6.0, 1.104, 1.389), (14.0, 2.059, 1.836)):
+        z, w = np.exp(-2j * np.pi * hz * dt * k), 2 * np.pi * hz
+        assert abs(z @ f._w[61] / dt / (1j * w)) == pytest.approx(g1, abs=2e-3)
+        assert abs(z @ f._w2[61] / dt ** 2 / -(w * w)) == pytest.approx(g2, abs=2e-3)
+    t = np.arange(200) * dt
+    q = (0.3 - t + 5 * t ** 2 - 40 * t ** 3)[:, None]
+    np.testing.assert_allclose(f.filter(q, dt)[100:, 0], (-1 + 10 * t - 120 * t ** 2)[100:],
+                               atol=1e-9)
+    np.testing.assert_allclose(f.filter_accel(q, dt)[100:, 0], (10 - 240 * t)[100:],
+                               atol=1e-6)
+
+
+def test_fit_with_second_derivative_recovers_a_linear_map(plane):
+    joint, _ = plane
+    f = PlaneFeatures(joint.model, 'joint')
+    rng = np.random.default_rng(4)
+    z = rng.normal(size=(300, 6))                   # [s, s_dot, s_ddot]
+    R = rng.normal(size=(4, 6))
+    f.fit(z, z @ R.T)                               # exact linear data: the fit is R
+    np.testing.assert_allclose(f.R, R, rtol=1e-9, atol=1e-12)
+    assert f.derivatives == 2 and f.A.shape == (2, 6, 6)
+    # the sigmas are the MEM-form energies of the rebuilt mode parts (eqs 3.12-3.13)
+    n = f.model.n
+    part = z[:5] @ (f.basis[:, :2] @ R[:2]).T       # bounce mode's state part
+    pot = 0.5 * np.einsum('ni,ij,nj->n', part[:, :n], f.model.K, part[:, :n])
+    sig = f.sigmas(z[:5, :2], z[:5, 2:4], z[:5, 4:])
+    np.testing.assert_allclose(sig[:, 0, 0], pot, rtol=1e-9)
+    with pytest.raises(ParameterError, match='s_ddot'):
+        f.sigmas(z[:5, :2], z[:5, 2:4])

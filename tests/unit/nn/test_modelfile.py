@@ -95,3 +95,12 @@ def test_corrupted_zip_member_is_refused(tmp_path):
     p.write_bytes(bytes(blob))
     with pytest.raises(ModelFileError):
         load_model(p)
+
+
+def test_second_derivative_shapes_must_match_the_meta(tmp_path, shipped):
+    meta, planes = shipped
+    assert meta['derivatives'] == 2 and planes['roll'][1].shape == (2, 6, 6)
+    base = {k: v for k, v in meta.items() if k not in ('sha256', 'format', 'version')}
+    path = save_model(tmp_path / 'm.npz', dict(base, derivatives=1), planes)
+    with pytest.raises(ModelFileError, match='inconsistent shapes'):
+        load_model(path)

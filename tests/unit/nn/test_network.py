@@ -1,5 +1,7 @@
 """Network (sec 4.4.1, eq 4.4), training determinism and the classifier on the 7-DOF car."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,10 @@ from his.nn.network import bipolar_logistic, from_sklearn, train_network
 from his.params import load_vehicle
 from his.road.profiles import SineRoad
 from his.sim.plant import simulate
+
+MODELS = Path(__file__).resolve().parents[3] / 'models'
+#: The second shipped model (fitted features of s and s_dot only), kept in models/.
+FIRST_DERIVATIVE = MODELS / 'mode_ratio_suv_first_derivative_seed0.npz'
 
 
 def test_bipolar_logistic_is_eq_4_4():
@@ -45,10 +51,11 @@ def run7():
     return vehicle, model.corner_deflection(run['X'][:, :7]), run['t']
 
 
-@pytest.mark.parametrize('rates', ['model', 'lowpass1'])
+@pytest.mark.parametrize('rates', ['model', 'first_derivative', 'lowpass1'])
 def test_streaming_equals_batch_when_all_channels_valid(run7, rates):
     vehicle, s, t = run7
-    clf = ModeRatioClassifier(vehicle=vehicle)
+    clf = ModeRatioClassifier(None if rates == 'model' else FIRST_DERIVATIVE, vehicle=vehicle)
+    assert clf.derivatives == (2 if rates == 'model' else 1)
     if rates == 'lowpass1':                   # the version-1 files' 5 ms low-pass
         clf.rate_spec = {'kind': 'lowpass1', 'tau': 5e-3}
     batch, _ = clf.estimate(s, 1e-3)
@@ -97,11 +104,16 @@ def test_train_model_is_reproducible_and_records_the_vehicle():
     for plane in ('pitch', 'roll'):
         np.testing.assert_array_equal(p1[plane][0].w_hidden, p2[plane][0].w_hidden)
         np.testing.assert_array_equal(p1[plane][0].w_out, p2[plane][0].w_out)
+        assert p1[plane][1].shape == (2, 6, 6)                 # default: s, s_dot, s_ddot
+    # the second shipped recipe (s, s_dot only) and the thesis's class targets still train
+    m3, p3 = train_model(vehicle, seed=5, settings=dict(tiny, derivatives=1, targets='class'))
+    assert m3['derivatives'] == 1 and p3['roll'][1].shape == (2, 4, 4)
 
 
-def test_fast_path_equals_general_path(run7):
+@pytest.mark.parametrize('path', [None, FIRST_DERIVATIVE])
+def test_fast_path_equals_general_path(run7, path):
     vehicle, s, t = run7
-    clf = ModeRatioClassifier(vehicle=vehicle)
+    clf = ModeRatioClassifier(path, vehicle=vehicle)
     fast, general = StreamingEstimator(clf), StreamingEstimator(clf)
     for tk, sk in zip(t[:400], s[:400], strict=True):
         general._fast_ready = False                      # force the masked path
@@ -113,7 +125,10 @@ def test_fast_path_equals_general_path(run7):
 
 def test_shipped_model_uses_the_documented_recipe():
     clf = ModeRatioClassifier(vehicle=load_vehicle('suv_table3_2'))
-    # docs/nn.md: Savitzky-Golay rates (25 samples, quadratic), fitted features, segment
-    assert clf.rate_spec == {'kind': 'savgol', 'window': 25, 'order': 2}
+    # docs/nn.md: Savitzky-Golay rates and second derivatives (61 samples, cubic),
+    # fitted features of [s, s_dot, s_ddot], segment interpretation
+    assert clf.rate_spec == {'kind': 'savgol', 'window': 61, 'order': 3}
     assert clf.method == 'segment' and clf.meta['feature_kind'] == 'fitted'
+    assert clf.derivatives == 2 and clf.meta['derivatives'] == 2
+    assert clf.planes['pitch'][1].shape == (2, 6, 6)
     assert ModeRatioClassifier(method='floor').method == 'floor'     # explicit wins
