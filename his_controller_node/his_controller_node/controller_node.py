@@ -297,9 +297,11 @@ class ControllerNode(Node):
             return self._publish(msg, None, False, 'none', 'non-finite state sample', t0)
         dp = dp_dot = 0.0
         if self.pcu is not None:
-            self.pcu.advance(0.0 if self.t_prev is None else t - self.t_prev, self.u_prev[0])
+            ns = stamp_ns(msg.header.stamp)    # step from integer ns: epoch float seconds
+            self.pcu.advance(0.0 if self.t_prev is None else (ns - self.t_prev) * 1e-9,
+                             self.u_prev[0])      # would jitter dt by ~0.24 us
             dp, dp_dot = self.pcu.states(self.u_prev[0])
-        self.t_prev = t
+        self.t_prev = stamp_ns(msg.header.stamp)
         x = full_state(q, qd, zg, zgd, dp, dp_dot)[self.index]
         scale, eta, name, why = 1.0, np.zeros(len(CONTROL_MODES)), 'none', ''
         config = None

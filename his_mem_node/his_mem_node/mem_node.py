@@ -101,10 +101,11 @@ class MemNode(Node):
                 f'sample index jumped from {self.last_index} to {msg.sample_index}'))
         self.last_stamp, self.last_index = ns, msg.sample_index
         result = self.mem.compute_one(X, zg)
-        self.pub.publish(fill_mode_energy_sample(self.out, msg, result, self.p['alpha_J'],
-                                                 self.p['beta_J']))
+        out = fill_mode_energy_sample(self.out, msg, result, self.p['alpha_J'], self.p['beta_J'])
+        self.diag.record_latency(time.perf_counter() - t0, 'compute')   # payload -> result
+        self.pub.publish(out)
         self.diag.count('published')
-        self.diag.record_latency(time.perf_counter() - t0)
+        self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
         if self.ack_pub is not None:
             self.ack_pub.publish(StepAck(header=msg.header,
                                          node_name=self.get_fully_qualified_name(),

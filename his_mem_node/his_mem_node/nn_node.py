@@ -72,6 +72,7 @@ class NnNode(Node):
             event_callbacks=qos.mismatch_callbacks(self, self.diag, p['input_topic'],
                                                    'subscription'))
         self.last_stamp = None
+        self.t0_ns = None              # first stamp: the estimator's time origin
         self.out = ModeRatioEstimate()
         self.get_logger().info(f'NN mode ratios for {vehicle.name}: {p["input_topic"]} -> '
                                f'{p["output_topic"]} ({p["qos"]})')
@@ -92,7 +93,12 @@ class NnNode(Node):
             return
         self.last_stamp = ns
         s = np.asarray(msg.deflection, dtype=float)
-        r = self.est.step(ns * 1e-9, s, np.asarray(msg.deflection_valid, dtype=bool))
+        if self.t0_ns is None:
+            self.t0_ns = ns
+        # time from the first stamp: epoch seconds in a float64 carry only ~0.24 us, which
+        # would make 1 kHz stamps look jittered (5e-4 of dt) to the Savitzky-Golay rates
+        r = self.est.step((ns - self.t0_ns) * 1e-9, s,
+                          np.asarray(msg.deflection_valid, dtype=bool))
         bad = ~r['used']
         if bad.any():
             names = ','.join(c for c, b in zip(CORNERS, bad, strict=True) if b)
@@ -105,9 +111,11 @@ class NnNode(Node):
         for plane, ok in r['planes_ok'].items():
             if not ok:
                 self.diag.count(f'{plane}_plane_held')
-        self.pub.publish(self._fill(msg, r))
+        out = self._fill(msg, r)
+        self.diag.record_latency(time.perf_counter() - t0, 'inference')  # payload -> estimate
+        self.pub.publish(out)
         self.diag.count('published')
-        self.diag.record_latency(time.perf_counter() - t0)
+        self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
         if self.ack_pub is not None:
             self.ack_pub.publish(StepAck(header=msg.header,
                                          node_name=self.get_fully_qualified_name(),

@@ -39,12 +39,15 @@ class NodeDiagnostics:
         self._timer = node.create_timer(period_s, self.publish,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._last_log = {}
-        self._latency_us = deque(maxlen=5000)
+        self._times_us = {}
 
-    def record_latency(self, seconds):
-        """Add one processing time; ``latency_p50_us``/``latency_p99_us`` (over the last 5000)
-        go out with every publication."""
-        self._latency_us.append(seconds * 1e6)
+    def record_latency(self, seconds, key='latency'):
+        """Add one processing time (s) to the series ``key``; ``<key>_p50_us`` and
+        ``<key>_p99_us`` (over its last 5000) go out with every publication."""
+        series = self._times_us.get(key)
+        if series is None:
+            series = self._times_us[key] = deque(maxlen=5000)
+        series.append(seconds * 1e6)
 
     def count(self, key, n=1, warn=None):
         """Add n to counter ``key``; with ``warn`` text, log it (throttled) and raise the level."""
@@ -82,10 +85,11 @@ class NodeDiagnostics:
         return st
 
     def publish(self):
-        if self._latency_us:
-            p50, p99 = np.percentile(np.asarray(self._latency_us), (50, 99))
-            self.values['latency_p50_us'] = f'{p50:.1f}'
-            self.values['latency_p99_us'] = f'{p99:.1f}'
+        for key, series in self._times_us.items():
+            if series:
+                p50, p99 = np.percentile(np.asarray(series), (50, 99))
+                self.values[f'{key}_p50_us'] = f'{p50:.1f}'
+                self.values[f'{key}_p99_us'] = f'{p99:.1f}'
         arr = DiagnosticArray()
         arr.header.stamp = self.node.get_clock().now().to_msg()
         arr.status = [self.status()]
