@@ -154,6 +154,7 @@ class StreamingEstimator:
         self._ab = block_diag(*ab)                                          # (8k, 2k)
         self.acc = np.zeros((2, 2))
         self._classes = interpret.RATIO_CLASSES
+        self._class_list = [float(v) for v in self._classes]
         self.prev = np.zeros((2, 2))
         self.has_prev = np.zeros(2, bool)
         self.rate = np.zeros((2, 2))
@@ -262,9 +263,10 @@ class StreamingEstimator:
         sig = np.array([[s0 + s1, s2 + s3], [s0 + s2, s1 + s3]]) * 0.5   # PLANE_MAPS
         if not self.lowpass:
             f0, f1 = self.filters
-            self.rate = np.stack([f0.step(sig[0], dt), f1.step(sig[1], dt)])
+            rate = self.rate
+            rate[0], rate[1] = f0.step(sig[0], dt), f1.step(sig[1], dt)
             if self.second:
-                self.acc = np.stack([f0.accel, f1.accel])
+                self.acc[0], self.acc[1] = f0.accel, f1.accel
         elif dt > 0:
             a = dt / (self.tau + dt)
             self.rate += a * ((sig - self.prev) / dt - self.rate)
@@ -311,13 +313,18 @@ class StreamingEstimator:
         y = (self._w2 @ h + self._b2).reshape(2, 11)
         np.minimum(y, 1.0, out=y)
         np.maximum(y, -1.0, out=y)
-        if self.segment:
-            p = self._segment_probs(y)
+        if self.segment:                 # two nonzero classes: expected ratio and spread
+            p, (g0, g1), (u0, u1) = self._segment_probs(y)      # from Python scalars
+            c = self._class_list
+            r0, r1 = (1.0 - u0) * c[g0] + u0 * c[g0 + 1], (1.0 - u1) * c[g1] + u1 * c[g1 + 1]
+            s0 = (1.0 - u0) * (c[g0] - r0) ** 2 + u0 * (c[g0 + 1] - r0) ** 2
+            s1 = (1.0 - u1) * (c[g1] - r1) ** 2 + u1 * (c[g1 + 1] - r1) ** 2
+            ratio = np.array([r0, r1])
         else:
             p = self._eq_4_12_probs(y)
-        ratio = p @ self._classes
-        dev = self._classes - ratio[:, None]
-        s0, s1 = add(p * dev * dev, axis=1).tolist()
+            ratio = p @ self._classes
+            dev = self._classes - ratio[:, None]
+            s0, s1 = add(p * dev * dev, axis=1).tolist()
         n0, n1 = n_used.tolist()
         sharp = np.array([max(0.0, 1.0 - 2.0 * math.sqrt(s0)) * n0 / 4.0,
                           max(0.0, 1.0 - 2.0 * math.sqrt(s1)) * n1 / 4.0])
@@ -331,13 +338,24 @@ class StreamingEstimator:
         return (float(sharp.min()) if ok.all() else 0.0), tot
 
     def _segment_probs(self, y):
-        """:func:`interpret.probabilities` ``'segment'`` for the two planes (2, 11)."""
-        seg, t = interpret.segment_projection(y)
+        """:func:`interpret.probabilities` ``'segment'`` for the two planes: (p (2, 11), the
+        segment index per plane, the position t per plane), the last two as Python scalars.
+
+        :func:`interpret.segment_projection` inlined for two rows (same expressions).
+        """
+        add = np.add.reduce
+        base = add(y * y, axis=1) + 2.0 * add(y, axis=1) + 11.0
+        lo = y[:, :-1]
+        traw = (y[:, 1:] - lo + 2.0) * 0.25
+        t = np.minimum(np.maximum(traw, 0.0), 1.0)
+        d2 = base[:, None] - 4.0 * lo - 16.0 * t * traw + 8.0 * t * t
+        g0, g1 = d2.argmin(axis=1).tolist()
+        u0, u1 = float(t[0, g0]), float(t[1, g1])
         p = np.zeros((2, 11))
-        p[0, seg[0]], p[1, seg[1]] = 1.0 - t[0], 1.0 - t[1]
-        p[0, seg[0] + 1] += t[0]
-        p[1, seg[1] + 1] += t[1]
-        return p
+        p[0, g0], p[1, g1] = 1.0 - u0, 1.0 - u1
+        p[0, g0 + 1] += u0
+        p[1, g1 + 1] += u1
+        return p, (g0, g1), (u0, u1)
 
     def _eq_4_12_probs(self, y):
         """Eqs 4.11-4.12 (``'floor'`` / ``'thesis'``) for the two planes (2, 11)."""
