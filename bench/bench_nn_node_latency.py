@@ -16,11 +16,14 @@ Three figures, one run:
    networks, eqs 4.11-4.12) and ``latency_p99_us``.
 
 Both nodes and this process run SCHED_FIFO (``--sched-priority``, default 50, as a
-real-time deployment; 0 = normal scheduling). Target: nn_node inference p99 < 300 us (its
-/diagnostics ``inference_p99_us``, against mem_node's ``compute_p99_us``). The time inside
-``publish`` is the DDS write to the bench's reader (on 2 cores it includes being preempted
-by that reader when the write wakes it); it is reported with the callback p99 and the
-round trip, not counted as inference.
+real-time deployment; 0 = normal scheduling), and the node under test has a CPU of its
+own (``--node-cpus``, default the last CPU; this process runs on the others): at 1 kHz a
+callback that shares its core with the publisher starts with cold caches.
+
+Target: nn_node inference p99 < 300 us (its /diagnostics ``inference_p99_us``, against
+mem_node's ``compute_p99_us``). The time inside ``publish`` is the DDS write to the
+bench's reader; it is reported with the callback p99 and the round trip, not counted as
+inference.
 Reuses the child/percentile helpers of ``bench_mem_node_latency.py``.
 
 Run: ``source env.sh && python bench/bench_nn_node_latency.py [--duration 10] [--json]``.
@@ -102,7 +105,8 @@ def run_phase(kind, a, env, logdir, children):
         out_topic, out_type = '/his/mode_ratio_nn', ModeRatioEstimate
         cmd = ['nn_node', '--ros-args', '-r', '__node:=nn']
     cmd += ['-p', f'qos:={a.qos}', '-p', f'executor:={a.executor}',
-            '-p', f'sched_priority:={a.sched_priority}']
+            '-p', f'sched_priority:={a.sched_priority}',
+            '-p', f'cpu_affinity:=[{",".join(map(str, a.node_cpus or [-1]))}]']
     child = Child(kind, cmd, env, logdir)
     children.append(child)
     n_warm, n_meas = int(a.warmup * a.rate), int(a.duration * a.rate)
@@ -209,6 +213,10 @@ def main(argv=None):
     ap.add_argument('--sched-priority', type=int, default=50,
                     help='SCHED_FIFO priority of both nodes and of this process, as a '
                          'real-time deployment (config/closed_loop_realtime.yaml); 0 = normal')
+    ap.add_argument('--node-cpus', default='auto',
+                    help="CPUs of the node under test (cpu_affinity), comma separated; this "
+                         "process gets the others. 'auto': the last CPU when there are at least "
+                         "2 (a core of its own, as a real-time deployment pins it); 'none'")
     ap.add_argument('--domain-id', type=int, default=None)
     ap.add_argument('--startup-timeout', type=float, default=30.0)
     ap.add_argument('--seed', type=int, default=20240611)
@@ -234,6 +242,17 @@ def main(argv=None):
     print(f'offline us: nn step p50 {o["nn_step_us"]["p50"]:.1f} p99 {o["nn_step_us"]["p99"]:.1f}'
           f'; mem compute (1 state) p50 {o["mem_compute_us"]["p50"]:.1f} '
           f'p99 {o["mem_compute_us"]["p99"]:.1f}', flush=True)
+    cpus = sorted(os.sched_getaffinity(0))
+    if a.node_cpus == 'auto':
+        a.node_cpus = cpus[-1:] if len(cpus) >= 2 else []
+    elif a.node_cpus == 'none':
+        a.node_cpus = []
+    else:
+        a.node_cpus = [int(c) for c in a.node_cpus.split(',')]
+    if a.node_cpus and set(cpus) - set(a.node_cpus):
+        from his_ros.runner import apply_cpu_affinity
+        print(f'# node under test on CPU {a.node_cpus}, bench process on CPU '
+              f'{apply_cpu_affinity(set(cpus) - set(a.node_cpus))}', flush=True)
     if a.sched_priority > 0:
         from his_ros.runner import apply_sched_priority
         print(f'# bench process and nodes: {apply_sched_priority(a.sched_priority)}',

@@ -30,7 +30,7 @@ import numpy as np
 from his_ros.convert import decode_counted, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
-from his_ros.runner import executor_param, sched_param
+from his_ros.runner import affinity_param, executor_param, sched_param
 from rclpy.node import Node
 
 from his.control.gains import (
@@ -76,6 +76,7 @@ SPECS = (
     Param('qos', 'lockstep', str, 'QoS of the data topics', choices=('lockstep', 'sensor')),
     executor_param(),
     sched_param(),
+    affinity_param(),
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each command; use the '
           'sample k-1 eta and CircuitConfig for state k'),
     Param('lockstep_wait_s', 1.0, float, 'lock-step: longest wall wait for the k-1 inputs (s)',

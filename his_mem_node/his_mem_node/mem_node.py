@@ -12,7 +12,7 @@ import time
 from his_ros.convert import decode_counted, fill_mode_energy_sample, stamp_ns, state_arrays
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
-from his_ros.runner import executor_param, sched_param
+from his_ros.runner import affinity_param, executor_param, sched_param
 from rclpy.node import Node
 
 from his.errors import ParameterError
@@ -37,6 +37,7 @@ SPECS = (
     Param('output_topic', '/his/mode_energy', str, 'ModeEnergy topic'),
     executor_param(),
     sched_param(),
+    affinity_param(),
 )
 
 

@@ -19,6 +19,7 @@ _TYPES = {
     bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
     float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
     'float[]': ParameterType.PARAMETER_DOUBLE_ARRAY, 'str[]': ParameterType.PARAMETER_STRING_ARRAY,
+    'int[]': ParameterType.PARAMETER_INTEGER_ARRAY,
 }
 
 
@@ -40,7 +41,7 @@ class Param:
         if self.choices is not None and value not in self.choices:
             return f'{self.name} = {value!r} must be one of {list(self.choices)}'
         vals = value if isinstance(value, (list, tuple)) else [value]
-        if self.type in (int, float, 'float[]'):
+        if self.type in (int, float, 'float[]', 'int[]'):
             for v in vals:
                 if v != v or v in (float('inf'), float('-inf')):
                     return f'{self.name} = {value!r} must be finite'
@@ -91,6 +92,8 @@ def declare(node, specs):
             value = [float(v) for v in value]
         if p.type == 'str[]':
             value = [str(v) for v in value]
+        if p.type == 'int[]':
+            value = [int(v) for v in value]
         err = p.check(value)
         if err:
             raise ParameterError(f'{node.get_name()}: parameter {err}')

@@ -90,6 +90,37 @@ def apply_sched_priority(priority):
     return f'SCHED_FIFO {priority}'
 
 
+def affinity_param():
+    """The ``cpu_affinity`` parameter of a node; :func:`run` applies it after start-up."""
+    from his_ros.params import Param
+    return Param('cpu_affinity', [-1], 'int[]', 'real time: CPUs every thread of the node '
+                 'process may run on (e.g. [1] to keep it on a core of its own, warm caches); '
+                 '[-1] = all CPUs', min=-1, max=4095)
+
+
+def apply_cpu_affinity(cpus):
+    """Restrict every thread of this process to ``cpus`` (Linux); returns what was set.
+
+    Raises
+    ------
+    ParameterError
+        For a CPU this process may not use (the message lists the allowed ones).
+    """
+    from his.errors import ParameterError
+    cpus = sorted({int(c) for c in cpus if int(c) >= 0})
+    if not cpus:
+        return 'all'
+    for tid in (int(t) for t in os.listdir('/proc/self/task')):
+        try:
+            os.sched_setaffinity(tid, cpus)
+        except ProcessLookupError:     # a thread that just ended
+            pass
+        except OSError as exc:         # EINVAL: none of them is a CPU this process may use
+            raise ParameterError(f'cpu_affinity {cpus}: {exc.strerror} (this machine has '
+                                 f'{os.cpu_count()} CPUs)') from None
+    return ','.join(map(str, cpus))
+
+
 def _executor_kind(node):
     """The node's ``executor`` parameter if it declares one, else None (the default)."""
     if node.has_parameter('executor'):
@@ -124,6 +155,10 @@ def run(node_factory, args=None):
     code = 0
     try:
         node = node_factory(stop)
+        if node.has_parameter('cpu_affinity'):
+            cpus = apply_cpu_affinity(node.get_parameter('cpu_affinity').value)
+            if cpus != 'all' and getattr(node, 'diag', None) is not None:
+                node.diag.set_value('cpu_affinity', cpus)
         if node.has_parameter('sched_priority') and node.get_parameter('sched_priority').value:
             sched = apply_sched_priority(node.get_parameter('sched_priority').value)
             log = node.get_logger()

@@ -1,4 +1,4 @@
-"""his_ros.runner.apply_sched_priority: SCHED_FIFO for every thread of a node process.
+"""his_ros.runner: SCHED_FIFO priority and CPU affinity for every thread of a node.
 
 Run in a child process, so the test runner's own scheduling is never changed. Where the
 system grants real-time priority (CAP_SYS_NICE or an rtprio limit) every thread, including
@@ -53,3 +53,35 @@ def test_priority_parameter_range():
     from his_ros.runner import sched_param
     p = sched_param()
     assert (p.name, p.default, p.min, p.max) == ('sched_priority', 0, 0, 99)
+
+
+AFFINITY_CHILD = r"""
+import json, os, threading
+from his_ros.runner import apply_cpu_affinity
+from his.errors import ParameterError
+
+worker = threading.Thread(target=threading.Event().wait, args=(5,), daemon=True)
+worker.start()
+first = sorted(os.sched_getaffinity(0))[0]
+got = apply_cpu_affinity([first])
+tids = [int(t) for t in os.listdir('/proc/self/task')]
+masks = sorted({tuple(sorted(os.sched_getaffinity(t))) for t in tids})
+try:
+    apply_cpu_affinity([4095])
+    bad = 'accepted'
+except ParameterError as exc:
+    bad = str(exc)
+print(json.dumps({'first': first, 'got': got, 'masks': masks, 'bad': bad,
+                  'all': apply_cpu_affinity([-1])}))
+"""
+
+
+def test_cpu_affinity_pins_every_thread_and_refuses_a_missing_cpu():
+    proc = subprocess.run([sys.executable, '-c', AFFINITY_CHILD], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout)
+    assert r['got'] == str(r['first'])
+    assert r['masks'] == [[r['first']]]                 # every thread, the worker too
+    assert r['bad'].startswith('cpu_affinity [4095]: ') and 'CPUs' in r['bad']
+    assert r['all'] == 'all'                           # [-1]: no restriction
