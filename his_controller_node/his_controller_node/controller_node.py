@@ -43,7 +43,7 @@ from his.control.gains import (
 )
 from his.control.supervisor import control_mode_ratios
 from his.errors import ParameterError
-from his_controller_node.messages import STATUS_QOS, config_name
+from his_controller_node.messages import STATUS_WRITER_QOS, config_name
 from his_msgs.msg import (
     CircuitConfig,
     ControllerStatus,
@@ -182,7 +182,8 @@ class ControllerNode(Node):
         self.cmd_pub = self.create_publisher(ServoCommand, p['command_topic'], data_qos,
                                              event_callbacks=cb(p['command_topic'],
                                                                 'publisher'))
-        self.status_pub = self.create_publisher(ControllerStatus, p['status_topic'], STATUS_QOS,
+        self.status_pub = self.create_publisher(ControllerStatus, p['status_topic'],
+                                                STATUS_WRITER_QOS,
                                                 event_callbacks=cb(p['status_topic'],
                                                                    'publisher'))
         self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)

@@ -4,7 +4,10 @@ QoS (his_ros.qos profiles; the parameter ``qos`` picks lockstep or sensor for da
 
 - ``/his/circuit_config`` (CircuitConfig) and ``/his/servo_command`` (ServoCommand): the
   ``qos`` profile (lockstep: reliable, transient local, depth 1000; sensor: best effort).
-- ``/his/controller_status`` (ControllerStatus): reliable, volatile, depth 100 (``qos.ACK``).
+- ``/his/controller_status`` (ControllerStatus): written reliable, transient local, depth
+  1000 (``qos.LOCKSTEP``), so a recorder that matches late still gets every status; read by
+  the supervisor reliable, volatile, depth 100 (``qos.ACK``), so a (re)matched supervisor
+  judges the heartbeat on fresh statuses only.
 - ``/his/supervisor_transition`` (SupervisorTransition): reliable, transient local, depth
   1000 (``qos.LOCKSTEP``), so a late recorder still gets every event.
 - ``/his/step_ack`` (StepAck): ``qos.ACK``, lock-step only.
@@ -14,7 +17,8 @@ from his.control.supervisor import CONFIGS, PHASES, SIGN_PATTERN, valve_states
 from his_msgs.msg import CircuitConfig
 from his_ros import qos
 
-STATUS_QOS = qos.ACK
+STATUS_QOS = qos.ACK                 # supervisor's reader
+STATUS_WRITER_QOS = qos.LOCKSTEP     # controller's writer
 TRANSITION_QOS = qos.LOCKSTEP
 
 CONFIG_INDEX = {name: i for i, name in enumerate(CONFIGS)}

@@ -50,6 +50,25 @@ def run_his(args, env, timeout=120):
                           capture_output=True, text=True, timeout=timeout, check=False)
 
 
+def read_bag(bag):
+    """Every message of a bag, deserialised: topic -> list in recording order."""
+    from rosbags.highlevel import AnyReader
+    out = {}
+    with AnyReader([Path(bag)]) as reader:
+        for conn, _, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    return out
+
+
+def launch_and_read(stack, bag, env, duration_s, timeout=300):
+    """``his launch STACK`` for ``duration_s`` into ``bag``; asserts every node exited 0 and
+    returns (:func:`read_bag` of it, the launcher's output)."""
+    proc = run_his(['launch', str(stack), '--set', f'plant.duration_s={duration_s}',
+                    '--set', f'recorder.bag_path={bag}'], env, timeout=timeout)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+    return read_bag(bag), proc.stdout + proc.stderr
+
+
 def start_node(argv, env, log):
     """Start a node process; its output goes to the file ``log`` (a full pipe would stall
     it). The process gets a ``log`` attribute for :func:`stop_node`."""

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import yaml
 from rosbags.highlevel import AnyReader
-from stackutil import REPO, run_his
+from stackutil import REPO, launch_and_read, run_his
 
 DURATION_S = 1.5
 STACK = REPO / 'stacks' / 'closed_loop_full_active.yaml'
@@ -30,14 +30,7 @@ CONFIG = REPO / 'config' / 'closed_loop_full_active.yaml'
 @pytest.fixture(scope='module')
 def msgs(ros_env, tmp_path_factory):
     bag = tmp_path_factory.mktemp('closed_loop_full_active') / 'bag'
-    proc = run_his(['launch', str(STACK), '--set', f'plant.duration_s={DURATION_S}',
-                    '--set', f'recorder.bag_path={bag}'], ros_env, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
-    out = {}
-    with AnyReader([Path(bag)]) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
-    return out
+    return launch_and_read(STACK, bag, ros_env, DURATION_S, timeout=300)[0]
 
 
 @pytest.fixture(scope='module')

@@ -16,13 +16,11 @@ counted drop, not a crash.
 
 import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from rosbags.highlevel import AnyReader
-from stackutil import REPO, run_his
+from stackutil import REPO, launch_and_read
 
 from his.mem.modes import mode_index
 
@@ -43,14 +41,7 @@ def flatten(d, prefix=''):
 @pytest.fixture(scope='module')
 def msgs(ros_env, tmp_path_factory):
     bag = tmp_path_factory.mktemp('rig') / 'bag'
-    proc = run_his(['launch', str(STACK), '--set', f'plant.duration_s={DURATION_S}',
-                    '--set', f'recorder.bag_path={bag}'], ros_env, timeout=240)
-    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
-    out = {}
-    with AnyReader([Path(bag)]) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
-    return out
+    return launch_and_read(STACK, bag, ros_env, DURATION_S, timeout=240)[0]
 
 
 def test_rig_roll_sine_drives_the_plant_and_the_mem_sees_body_roll(msgs):

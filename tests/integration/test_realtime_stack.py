@@ -19,12 +19,10 @@ readable; never latency figures.
 
 import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-from rosbags.highlevel import AnyReader
-from stackutil import REPO, run_his, start_node, stop_node
+from stackutil import REPO, launch_and_read, start_node, stop_node
 
 STACK = REPO / 'stacks' / 'closed_loop_realtime.yaml'
 DURATION_S = 2.0
@@ -110,15 +108,8 @@ def test_realtime_start_timeout_exits_1(ros_env, tmp_path):
 @pytest.fixture(scope='module')
 def rt_bag(ros_env, tmp_path_factory):
     bag = tmp_path_factory.mktemp('realtime') / 'bag'
-    proc = run_his(['launch', str(STACK), '--set', f'plant.duration_s={DURATION_S}',
-                    '--set', f'recorder.bag_path={bag}'], ros_env, timeout=300)
     # exit 0 = every node of the stack exited 0 (the launcher reports each exit code)
-    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
-    out = {}
-    with AnyReader([Path(bag)]) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
-    return out, proc.stdout + proc.stderr
+    return launch_and_read(STACK, bag, ros_env, DURATION_S, timeout=300)
 
 
 def test_realtime_closed_loop_runs_end_to_end(rt_bag):

@@ -7,13 +7,11 @@ of the same scenario definition (same RK4 code, deterministic lock-step) to 1e-1
 every ModeEnergy the offline MEM of those states to 1e-9.
 """
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from rosbags.highlevel import AnyReader
-from stackutil import REPO, run_his
+from stackutil import REPO, read_bag, run_his
 
 from his.mem import MotionModeEnergy
 from his.models import build_model
@@ -38,11 +36,7 @@ def bag(ros_env, tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def msgs(bag):
-    out = {}
-    with AnyReader([Path(bag)]) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
-    return out
+    return read_bag(bag)
 
 
 @pytest.fixture(scope='module')

@@ -346,8 +346,7 @@ def deflection_bounded_design(vehicle, architecture='full_active', slack=1e-3,
         SwitchedWeights,
         certify,
         design_switched,
-        performance_output,
-        plant_matrices,
+        switched_lmis,
     )
     from his.models import build_model
     model = build_model(vehicle)
@@ -357,38 +356,12 @@ def deflection_bounded_design(vehicle, architecture='full_active', slack=1e-3,
         w = SwitchedWeights(**{**w.__dict__, 'u_ref': U_REF[architecture]})
     t0 = time.perf_counter()
     first = design_switched(model, architecture, area=area, weights=w, solver=solver)
-    A, B, Bw = plant_matrices(model, architecture, area)
-    u_scale = w.u_ref
-    Bs = {k: v * u_scale for k, v in B.items()}
-    Bws = Bw * w.road_ref
-    nx, m = A.shape[0], next(iter(Bs.values())).shape[1]
-    w_scaled = SwitchedWeights(**{**w.__dict__, 'u_ref': 1.0})
-    eps = 1e-6
-    Y = cp.Variable((nx, nx), symmetric=True)
-    W = {mode: cp.Variable((m, nx)) for mode in CONFIGURATIONS}
-    g = {mode: cp.Variable(nonneg=True) for mode in CONFIGURATIONS}
+    lm = switched_lmis(model, architecture, area, w)          # the stage-1 LMIs, again
+    A, B, Bw, u_scale = lm.A, lm.B, lm.Bw, lm.u_scale
+    Y, W, g = lm.Y, lm.W, lm.g
     bound = cp.Variable()
-    cons = [Y >> eps * np.eye(nx)]
-    for mode in CONFIGURATIONS:         # the stage-1 LMIs of design_switched
-        C, D, Dw = performance_output(model, mode, A, Bs[mode], Bw, w_scaled)
-        nz = C.shape[0]
-        top = A @ Y + Y @ A.T + Bs[mode] @ W[mode] + W[mode].T @ Bs[mode].T
-        czd = C @ Y + D @ W[mode]
-        lmi = cp.bmat([[top, Bws, czd.T], [Bws.T, -g[mode] * np.eye(4), Dw.T],
-                       [czd, Dw, -g[mode] * np.eye(nz)]])
-        cons.append(0.5 * (lmi + lmi.T) << -eps * np.eye(nx + 4 + nz))
-        if w.pole_radius is not None:
-            acl_y = A @ Y + Bs[mode] @ W[mode]
-            disc = cp.bmat([[-w.pole_radius * Y, acl_y], [acl_y.T, -w.pole_radius * Y]])
-            cons.append(0.5 * (disc + disc.T) << -eps * np.eye(2 * nx))
-        cons.append(g[mode] <= (1 + slack) * first.gamma[mode])
-    if architecture == 'active_his':
-        cons.append(A @ Y + Y @ A.T << -eps * np.eye(nx))
-        for i in CONFIGURATIONS:
-            for j in CONFIGURATIONS:
-                if i != j:
-                    cross = A @ Y + Y @ A.T + Bs[j] @ W[i] + W[i].T @ Bs[j].T
-                    cons.append(0.5 * (cross + cross.T) << -eps * np.eye(nx))
+    cons = lm.constraints + [g[mode] <= (1 + slack) * first.gamma[mode]
+                             for mode in CONFIGURATIONS]
     n, nb = model.n, model.n_body
     Cs = np.zeros((4, 2 * n))
     Cs[:, :nb], Cs[:, nb:n] = model.L.T, -np.eye(4)

@@ -173,6 +173,71 @@ def performance_output(model, mode, A, Bu, Bw, w):
     return C, D, Dw * w.road_ref
 
 
+@dataclass
+class SwitchedLMIs:
+    """The cvxpy variables and constraints of the common-Lyapunov design (one place, so a
+    further design stage adds to exactly the LMIs :func:`design_switched` solves).
+
+    ``Y = P^-1`` (n, n), ``W[mode] = K_mode Y`` (m, n) with inputs in units of ``u_scale``,
+    ``g[mode]`` the H-infinity bound squared of each mode; ``A``, ``B`` (per mode), ``Bw``
+    the unscaled plant matrices of :func:`plant_matrices`.
+    """
+
+    Y: object
+    W: dict
+    g: dict
+    constraints: list
+    A: np.ndarray
+    B: dict
+    Bw: np.ndarray
+    u_scale: float
+
+
+def switched_lmis(model, architecture, area, weights, eps=1e-6):
+    """Build the LMIs of :func:`design_switched` (``weights.u_ref`` already resolved).
+
+    Per mode the bounded-real LMI with the common ``Y`` and, with ``pole_radius``, the pole
+    disc; for ``active_his`` also the passive-stability LMI and the cross-configuration LMIs
+    (gain of mode i under the sign pattern of mode j), which keep a mismatched valve state
+    stable.
+    """
+    import cvxpy as cp
+    w = weights
+    A, B, Bw = plant_matrices(model, architecture, area)
+    u_scale = w.u_ref                       # solve with inputs in units of u_ref
+    Bs = {k: v * u_scale for k, v in B.items()}
+    Bws = Bw * w.road_ref
+    nx, m = A.shape[0], next(iter(Bs.values())).shape[1]
+    wn = dict(w.__dict__)
+    wn['u_ref'] = 1.0
+    w_scaled = SwitchedWeights(**wn)
+    Y = cp.Variable((nx, nx), symmetric=True)
+    W = {mode: cp.Variable((m, nx)) for mode in CONFIGURATIONS}
+    g = {mode: cp.Variable(nonneg=True) for mode in CONFIGURATIONS}
+    cons = [Y >> eps * np.eye(nx)]
+    for mode in CONFIGURATIONS:
+        C, D, Dw = performance_output(model, mode, A, Bs[mode], Bw, w_scaled)
+        nz = C.shape[0]
+        top = A @ Y + Y @ A.T + Bs[mode] @ W[mode] + W[mode].T @ Bs[mode].T
+        czd = C @ Y + D @ W[mode]
+        lmi = cp.bmat([[top, Bws, czd.T],
+                       [Bws.T, -g[mode] * np.eye(4), Dw.T],
+                       [czd, Dw, -g[mode] * np.eye(nz)]])
+        cons.append(0.5 * (lmi + lmi.T) << -eps * np.eye(nx + 4 + nz))
+        if w.pole_radius is not None:       # closed-loop poles in |s| < r (convex in A_cl)
+            acl_y = A @ Y + Bs[mode] @ W[mode]
+            disc = cp.bmat([[-w.pole_radius * Y, acl_y], [acl_y.T, -w.pole_radius * Y]])
+            cons.append(0.5 * (disc + disc.T) << -eps * np.eye(2 * nx))
+    if architecture == 'active_his':
+        cons.append(A @ Y + Y @ A.T << -eps * np.eye(nx))
+        for i in CONFIGURATIONS:
+            for j in CONFIGURATIONS:
+                if i != j:
+                    cross = A @ Y + Y @ A.T + Bs[j] @ W[i] + W[i].T @ Bs[j].T
+                    cons.append(0.5 * (cross + cross.T) << -eps * np.eye(nx))
+    return SwitchedLMIs(Y=Y, W=W, g=g, constraints=cons, A=A, B=B, Bw=Bw, u_scale=u_scale)
+
+
 def design_switched(model, architecture='active_his', area=1.718e-3, weights=None,
                     solver='CLARABEL', eps=1e-6, fallback=True):
     """Solve the common-Lyapunov LMIs with cvxpy.
@@ -207,38 +272,9 @@ def design_switched(model, architecture='active_his', area=1.718e-3, weights=Non
     w = weights or SwitchedWeights()
     if w.u_ref is None:
         w = SwitchedWeights(**{**w.__dict__, 'u_ref': U_REF.get(architecture, 1.0)})
-    A, B, Bw = plant_matrices(model, architecture, area)
-    u_scale = w.u_ref                       # solve with inputs in units of u_ref
-    Bs = {k: v * u_scale for k, v in B.items()}
-    Bws = Bw * w.road_ref
-    nx, m = A.shape[0], next(iter(Bs.values())).shape[1]
-    wn = dict(w.__dict__)
-    wn['u_ref'] = 1.0
-    w_scaled = SwitchedWeights(**wn)
-    Y = cp.Variable((nx, nx), symmetric=True)
-    W = {mode: cp.Variable((m, nx)) for mode in CONFIGURATIONS}
-    g = {mode: cp.Variable(nonneg=True) for mode in CONFIGURATIONS}
-    cons = [Y >> eps * np.eye(nx)]
-    for mode in CONFIGURATIONS:
-        C, D, Dw = performance_output(model, mode, A, Bs[mode], Bw, w_scaled)
-        nz = C.shape[0]
-        top = A @ Y + Y @ A.T + Bs[mode] @ W[mode] + W[mode].T @ Bs[mode].T
-        czd = C @ Y + D @ W[mode]
-        lmi = cp.bmat([[top, Bws, czd.T],
-                       [Bws.T, -g[mode] * np.eye(4), Dw.T],
-                       [czd, Dw, -g[mode] * np.eye(nz)]])
-        cons.append(0.5 * (lmi + lmi.T) << -eps * np.eye(nx + 4 + nz))
-        if w.pole_radius is not None:       # closed-loop poles in |s| < r (convex in A_cl)
-            acl_y = A @ Y + Bs[mode] @ W[mode]
-            disc = cp.bmat([[-w.pole_radius * Y, acl_y], [acl_y.T, -w.pole_radius * Y]])
-            cons.append(0.5 * (disc + disc.T) << -eps * np.eye(2 * nx))
-    if architecture == 'active_his':
-        cons.append(A @ Y + Y @ A.T << -eps * np.eye(nx))
-        for i in CONFIGURATIONS:
-            for j in CONFIGURATIONS:
-                if i != j:
-                    cross = A @ Y + Y @ A.T + Bs[j] @ W[i] + W[i].T @ Bs[j].T
-                    cons.append(0.5 * (cross + cross.T) << -eps * np.eye(nx))
+    lm = switched_lmis(model, architecture, area, w, eps)
+    A, B, Bw, u_scale = lm.A, lm.B, lm.Bw, lm.u_scale
+    Y, W, g, cons = lm.Y, lm.W, lm.g, lm.constraints
     prob = cp.Problem(cp.Minimize(sum(g.values())), cons)
     t0 = time.perf_counter()
     tried = [solver] + ([s for s in SOLVERS if s != solver] if fallback else [])
