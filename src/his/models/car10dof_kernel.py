@@ -20,15 +20,12 @@ the inputs at t_k (row 2k) and t_k + h/2 (row 2k + 1) for time-tabulated inputs.
 """
 
 import ctypes
-import hashlib
-import os
 import subprocess
-import tempfile
 import warnings
-from pathlib import Path
 
 import numpy as np
 
+from his.ckernel import compile_shared, disabled, ptr
 from his.tyre.magic_formula import COEFFICIENTS
 
 N_U, N_AUX = 14, 30
@@ -260,11 +257,6 @@ def pack_params(car):
     return out
 
 
-def _cache_dir():
-    base = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache')
-    return Path(base) / 'his'
-
-
 _KERNEL = []
 
 
@@ -273,7 +265,7 @@ def load_kernel():
     if _KERNEL:
         return _KERNEL[0]
     lib = None
-    if os.environ.get('HIS_NO_C_KERNEL', '') not in ('1', 'true', 'yes'):
+    if not disabled():
         try:
             lib = _build()
         except (OSError, subprocess.SubprocessError) as exc:
@@ -285,22 +277,7 @@ def load_kernel():
 
 
 def _build():
-    digest = hashlib.sha256(SOURCE.encode()).hexdigest()[:16]
-    folder = _cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    so = folder / f'car10dof_{digest}.so'
-    if not so.exists():
-        cc = os.environ.get('CC', 'cc')
-        with tempfile.TemporaryDirectory() as tmp:
-            src = Path(tmp) / 'car10dof.c'
-            src.write_text(SOURCE)
-            out = Path(tmp) / 'car10dof.so'
-            subprocess.run([cc, '-O3', '-fPIC', '-shared', '-o', str(out), str(src), '-lm'],
-                           check=True, capture_output=True, timeout=120)
-            tmp_so = folder / f'.{so.name}.{os.getpid()}'
-            tmp_so.write_bytes(out.read_bytes())
-            os.replace(tmp_so, so)                   # atomic: parallel builders are safe
-    lib = ctypes.CDLL(str(so))
+    lib = compile_shared('car10dof', SOURCE)
     dp = ctypes.POINTER(ctypes.c_double)
     lib.deriv.argtypes = [dp, dp, dp, dp, dp]
     lib.deriv.restype = None
@@ -311,6 +288,4 @@ def _build():
     return lib
 
 
-def ptr(arr):
-    """ctypes double pointer to a C-contiguous float64 array."""
-    return arr.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+__all__ = ['load_kernel', 'pack_params', 'ptr']   # ptr: his.ckernel.ptr

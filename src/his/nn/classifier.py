@@ -152,6 +152,9 @@ class StreamingEstimator:
         ab = [np.concatenate([clf.planes[p][1], clf.planes[p][2]]).reshape(4 * k, k)
               for p in PLANES]
         self._ab = block_diag(*ab)                                          # (8k, 2k)
+        # the same _infer in C when a compiler is available (his.nn.infer_kernel)
+        from his.nn import infer_kernel
+        self._kernel = infer_kernel.make(self._ab, self._w1, self._b1, self._w2, self._b2, k)
         self.acc = np.zeros((2, 2))
         self._classes = interpret.RATIO_CLASSES
         self._class_list = [float(v) for v in self._classes]
@@ -300,21 +303,39 @@ class StreamingEstimator:
         about a microsecond, so the count of calls is the cost.
         """
         add = np.add.reduce
-        z = np.concatenate([sig, self.rate, self.acc] if self.second else [sig, self.rate],
-                           axis=1)                                    # (2, k)
-        q = add((self._ab @ z.ravel()).reshape(2, 4, self._k) * z[:, None, :], axis=2)
-        (pb0, po0, kb0, ko0), (pb1, po1, kb1, ko1) = q.tolist()   # J; b bounce, o other
-        t0, t1 = pb0 + po0 + kb0 + ko0, pb1 + po1 + kb1 + ko1
-        i0 = 1.0 / t0 if t0 > 0 else 0.0
-        i1 = 1.0 / t1 if t1 > 0 else 0.0
-        x = np.array([(po0 + ko0 - pb0 - kb0) * i0, (kb0 - pb0) * i0, (ko0 - po0) * i0,
-                      (po1 + ko1 - pb1 - kb1) * i1, (kb1 - pb1) * i1, (ko1 - po1) * i1])
-        h = np.tanh(self._w1 @ x + self._b1)
-        y = (self._w2 @ h + self._b2).reshape(2, 11)
-        np.minimum(y, 1.0, out=y)
-        np.maximum(y, -1.0, out=y)
+        kern, seg = self._kernel, None
+        if kern is not None:                       # his.nn.infer_kernel: the lines below in C
+            z = kern.z
+            z[:, 0:2], z[:, 2:4] = sig, self.rate
+            if self.second:
+                z[:, 4:6] = self.acc
+            kern.run()
+            t0, t1, g0, g1, u0, u1 = kern.out[22:28].tolist()
+            y = kern.out[:22].reshape(2, 11).copy()
+            seg = (int(g0), int(g1)), (u0, u1)
+        else:
+            z = np.concatenate([sig, self.rate, self.acc] if self.second
+                               else [sig, self.rate], axis=1)                  # (2, k)
+            q = add((self._ab @ z.ravel()).reshape(2, 4, self._k) * z[:, None, :], axis=2)
+            (pb0, po0, kb0, ko0), (pb1, po1, kb1, ko1) = q.tolist()   # J; b bounce, o other
+            t0, t1 = pb0 + po0 + kb0 + ko0, pb1 + po1 + kb1 + ko1
+            i0 = 1.0 / t0 if t0 > 0 else 0.0
+            i1 = 1.0 / t1 if t1 > 0 else 0.0
+            x = np.array([(po0 + ko0 - pb0 - kb0) * i0, (kb0 - pb0) * i0, (ko0 - po0) * i0,
+                          (po1 + ko1 - pb1 - kb1) * i1, (kb1 - pb1) * i1, (ko1 - po1) * i1])
+            h = np.tanh(self._w1 @ x + self._b1)
+            y = (self._w2 @ h + self._b2).reshape(2, 11)
+            np.minimum(y, 1.0, out=y)
+            np.maximum(y, -1.0, out=y)
         if self.segment:                 # two nonzero classes: expected ratio and spread
-            p, (g0, g1), (u0, u1) = self._segment_probs(y)      # from Python scalars
+            if seg is None:
+                p, (g0, g1), (u0, u1) = self._segment_probs(y)   # from Python scalars
+            else:
+                (g0, g1), (u0, u1) = seg
+                p = np.zeros((2, 11))
+                p[0, g0], p[1, g1] = 1.0 - u0, 1.0 - u1
+                p[0, g0 + 1] += u0
+                p[1, g1 + 1] += u1
             c = self._class_list
             r0, r1 = (1.0 - u0) * c[g0] + u0 * c[g0 + 1], (1.0 - u1) * c[g1] + u1 * c[g1 + 1]
             s0 = (1.0 - u0) * (c[g0] - r0) ** 2 + u0 * (c[g0 + 1] - r0) ** 2
