@@ -20,8 +20,10 @@ real-time deployment; 0 = normal scheduling), and the node under test has a CPU 
 own (``--node-cpus``, default the last CPU; this process runs on the others): at 1 kHz a
 callback that shares its core with the publisher starts with cold caches.
 
-Target: nn_node inference p99 < 300 us (its /diagnostics ``inference_p99_us``, against
-mem_node's ``compute_p99_us``). The time inside ``publish`` is the DDS write to the
+Target: nn_node inference p99 < 300 us: the median, over the one-second /diagnostics
+reports of the run, of its rolling ``inference_p99_us`` (last 5000 samples), against
+mem_node's ``compute_p99_us`` read the same way (as ``bench_mem_node_latency.py``); the max
+over the reports is printed too. The time inside ``publish`` is the DDS write to the
 bench's reader; it is reported with the callback p99 and the round trip, not counted as
 inference.
 Reuses the child/percentile helpers of ``bench_mem_node_latency.py``.
@@ -185,6 +187,11 @@ def run_phase(kind, a, env, logdir, children):
     got = t_recv >= 0
     meas = np.arange(total) >= n_warm
     last = diag[-1][1] if diag else {}
+    # the node's rolling p99 (last 5000 samples) in every report once that window holds only
+    # measured samples, as bench_mem_node_latency.py reads mem_node's callback time
+    t_first = t_pub[n_warm] if total > n_warm else 0
+    key = f'{WORK_KEY[kind]}_p99_us'
+    p99s = [float(v[key]) for t, v in diag if key in v and t >= t_first + 5e9]
     return {'kind': kind, 'published': total, 'received': int(got.sum()),
             'lost': int(total - got.sum()),
             'round_trip_us': percentiles((t_recv[got & meas] - t_pub[got & meas]) / 1e3),
@@ -193,6 +200,9 @@ def run_phase(kind, a, env, logdir, children):
             'diag_latency_p99_us': float(last.get('latency_p99_us', 'nan')),
             'diag_work_p50_us': float(last.get(f'{WORK_KEY[kind]}_p50_us', 'nan')),
             'diag_work_p99_us': float(last.get(f'{WORK_KEY[kind]}_p99_us', 'nan')),
+            'diag_work_reports': len(p99s),
+            'diag_work_p99_us_median_of_reports': float(np.median(p99s)) if p99s else float('nan'),
+            'diag_work_p99_us_max_of_reports': float(np.max(p99s)) if p99s else float('nan'),
             'child_cpu_pct': 100 * (cpu1 - cpu0) / ((t_end - t0) / 1e9),
             'child_exit_code': code}
 
@@ -280,15 +290,22 @@ def main(argv=None):
         rclpy.try_shutdown()
     if code or not {'mem', 'nn'} <= set(res):
         return code
-    p99 = res['nn']['diag_work_p99_us']
+    p99 = res['nn']['diag_work_p99_us_median_of_reports']
     ok = p99 < TARGET_P99_US
+    for kind in ('mem', 'nn'):
+        r = res[kind]
+        print(f'{kind:>4}: {WORK_KEY[kind]} p99 over {r["diag_work_reports"]} one-second reports '
+              f'(each the last 5000 samples): median {r["diag_work_p99_us_median_of_reports"]:.1f}'
+              f' us, max {r["diag_work_p99_us_max_of_reports"]:.1f} us')
     print(f'round trip p99 nn - mem: '
           f'{res["nn"]["round_trip_us"]["p99"] - res["mem"]["round_trip_us"]["p99"]:+.1f} us; '
-          f'inference p99 nn {p99:.1f} us vs mem compute {res["mem"]["diag_work_p99_us"]:.1f} '
-          f'us; callback incl. publish p99 nn {res["nn"]["diag_latency_p99_us"]:.1f} us vs mem '
+          f'inference p99 (median of reports) nn {p99:.1f} us vs mem compute '
+          f'{res["mem"]["diag_work_p99_us_median_of_reports"]:.1f} us; last report: callback '
+          f'incl. publish p99 nn {res["nn"]["diag_latency_p99_us"]:.1f} us vs mem '
           f'{res["mem"]["diag_latency_p99_us"]:.1f} us')
     print(f'target nn_node inference p99 < {TARGET_P99_US:.0f} us: {"PASS" if ok else "FAIL"} '
-          f'({p99:.1f} us)')
+          f'({p99:.1f} us, median over {res["nn"]["diag_work_reports"]} reports; max '
+          f'{res["nn"]["diag_work_p99_us_max_of_reports"]:.1f} us)')
     if a.json:
         print(json.dumps({'bench': 'nn_node_latency', **res, 'target_p99_us': TARGET_P99_US,
                           'p99_pass': ok}))

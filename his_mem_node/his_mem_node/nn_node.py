@@ -129,8 +129,8 @@ class NnNode(Node):
         out.sample_index = msg.sample_index
         out.bounce, out.pitch, out.roll = r['bounce'], r['pitch'], r['roll']
         out.pitch_plane_ratio, out.roll_plane_ratio = r['pitch_plane'], r['roll_plane']
-        out.pitch_class_probability = r['pitch_prob']      # float64 (11,) arrays: no copy
-        out.roll_class_probability = r['roll_prob']
+        out.pitch_class_probability[:] = r['pitch_prob']   # float64 (11,): in place
+        out.roll_class_probability[:] = r['roll_prob']
         ratios = (r['bounce'], r['pitch'], r['roll'])
         out.dominant_mode = BODY_SLOTS[ratios.index(max(ratios))]
         out.confidence = r['confidence']
