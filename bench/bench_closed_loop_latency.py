@@ -115,14 +115,13 @@ def children_for(phase, a, env, logdir):
 def run_phase(phase, a, env, logdir, running):
     import rclpy
     from his_ros.convert import ns_to_stamp
-    from his_ros.runner import make_executor
+    from his_ros.runner import apply_sched_priority, make_executor
 
     from his_msgs.msg import CircuitConfig, ServoCommand, StepAck, VehicleState
     from his_ros import qos
 
     kids = children_for(phase, a, env, logdir)
     if phase == 'realtime' and a.sched_priority > 0:
-        from his_ros.runner import apply_sched_priority
         print(f'# bench process: {apply_sched_priority(a.sched_priority)}', flush=True)
     running.extend(kids)
     lockstep = phase == 'lockstep'
@@ -238,7 +237,6 @@ def run_phase(phase, a, env, logdir, running):
         executor.remove_node(node)
         node.destroy_node()
         if phase == 'realtime' and a.sched_priority > 0:
-            from his_ros.runner import apply_sched_priority
             apply_sched_priority(0)
     meas = np.arange(total) >= n_warm
     if per_sample_cfg or phase == 'echo':

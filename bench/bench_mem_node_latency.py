@@ -79,6 +79,13 @@ class Child:
             return ''
 
 
+def report_values(diag, key, t_from, t_to=float('inf')):
+    """``key`` of every /diagnostics report ``(arrival ns, values)`` received in
+    [t_from, t_to], as floats: a node's rolling figure once its window holds only measured
+    samples."""
+    return [float(v[key]) for t, v in diag if key in v and t_from <= t <= t_to]
+
+
 def cpu_s(pid):
     """User + system CPU seconds of a process so far (Linux /proc)."""
     try:
@@ -237,9 +244,8 @@ def run_phase(kind, a, env, logdir, children):
            'child_cpu_pct': 100 * (cpu1[0] - cpu0[0]) / ((t_end - t0) / 1e9),
            'bench_cpu_pct': 100 * (cpu1[1] - cpu0[1]) / ((t_end - t0) / 1e9), **counts}
     if kind == 'mem':
-        in_window = [v for t, v in diag if t_pub[n_warm] + 5e9 <= t <= t_end + 1.5e9]
-        p99s = [float(v['latency_p99_us']) for v in in_window if 'latency_p99_us' in v]
-        p50s = [float(v['latency_p50_us']) for v in in_window if 'latency_p50_us' in v]
+        p99s = report_values(diag, 'latency_p99_us', t_pub[n_warm] + 5e9, t_end + 1.5e9)
+        p50s = report_values(diag, 'latency_p50_us', t_pub[n_warm] + 5e9, t_end + 1.5e9)
         last = diag[-1][1] if diag else {}
         out['diagnostics_last'] = last
         out['diag_latency_p50_us'] = float(last.get('latency_p50_us', 'nan'))

@@ -46,7 +46,14 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from bench_mem_node_latency import BenchError, Child, cpu_s, make_states, percentiles  # noqa: E402
+from bench_mem_node_latency import (  # noqa: E402
+    BenchError,
+    Child,
+    cpu_s,
+    make_states,
+    percentiles,
+    report_values,
+)
 
 TARGET_P99_US = 300.0
 #: /diagnostics series of the in-node work (payload -> output filled) per node
@@ -190,8 +197,7 @@ def run_phase(kind, a, env, logdir, children):
     # the node's rolling p99 (last 5000 samples) in every report once that window holds only
     # measured samples, as bench_mem_node_latency.py reads mem_node's callback time
     t_first = t_pub[n_warm] if total > n_warm else 0
-    key = f'{WORK_KEY[kind]}_p99_us'
-    p99s = [float(v[key]) for t, v in diag if key in v and t >= t_first + 5e9]
+    p99s = report_values(diag, f'{WORK_KEY[kind]}_p99_us', t_first + 5e9)
     return {'kind': kind, 'published': total, 'received': int(got.sum()),
             'lost': int(total - got.sum()),
             'round_trip_us': percentiles((t_recv[got & meas] - t_pub[got & meas]) / 1e3),

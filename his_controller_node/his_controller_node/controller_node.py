@@ -30,7 +30,7 @@ import numpy as np
 from his_ros.convert import decode_counted, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
-from his_ros.runner import affinity_param, executor_param, sched_param
+from his_ros.runner import executor_param, realtime_params
 from rclpy.node import Node
 
 from his.control.gains import (
@@ -75,8 +75,7 @@ SPECS = (
           max=60.0),
     Param('qos', 'lockstep', str, 'QoS of the data topics', choices=('lockstep', 'sensor')),
     executor_param(),
-    sched_param(),
-    affinity_param(),
+    *realtime_params(),
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each command; use the '
           'sample k-1 eta and CircuitConfig for state k'),
     Param('lockstep_wait_s', 1.0, float, 'lock-step: longest wall wait for the k-1 inputs (s)',
@@ -209,7 +208,6 @@ class ControllerNode(Node):
         self.u_prev = np.zeros(self.gains.n_inputs)
         self.t_prev = None
         self.n_cmd = self.n_sat = 0
-        self.compute_s = deque(maxlen=1000)
         self.p99_s, self.p99_at = 0.0, 0
         self.fault = ''
         self.get_logger().info(
@@ -362,7 +360,7 @@ class ControllerNode(Node):
         self.n_cmd += 1
         self.n_sat += int(bool(sat))
         dt = time.perf_counter() - t0
-        self.compute_s.append(dt)
+        self.diag.record_latency(dt, 'compute')     # compute_p50/p99_us on /diagnostics
         if self.n_cmd % self.p['status_every'] == 0 or fault:
             s = self.status
             s.header.stamp = msg.header.stamp
@@ -378,7 +376,7 @@ class ControllerNode(Node):
             s.saturation_count, s.command_count = self.n_sat, self.n_cmd
             s.compute_time = dt
             if self.n_cmd - self.p99_at >= 1000 or self.p99_at == 0:   # refresh once per 1000
-                self.p99_s = float(np.percentile(self.compute_s, 99))
+                self.p99_s = self.diag.percentile('compute', 99)
                 self.p99_at = self.n_cmd
             s.compute_time_p99 = self.p99_s
             s.gains_file = self.p['gains_file']
@@ -390,7 +388,6 @@ class ControllerNode(Node):
                                          sample_index=msg.sample_index))
         self.diag.count('commands')
         if self.n_cmd % 1000 == 0:
-            self.diag.set_value('compute_p99_us', f'{1e6 * self.p99_s:.1f}')
             self.diag.set_value('saturated', self.n_sat)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from his_ros.convert import ns_to_stamp, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
-from his_ros.runner import affinity_param, executor_param, sched_param
+from his_ros.runner import executor_param, realtime_params
 from rclpy.node import Node
 
 from his.control.supervisor import SupervisorParams, ValveSupervisor
@@ -95,8 +95,7 @@ SPECS = (
           'stale-input fault (s); 0 disables', min=0.0, max=600.0),
     Param('qos', 'lockstep', str, 'QoS of the data topics', choices=('lockstep', 'sensor')),
     executor_param(),
-    sched_param(),
-    affinity_param(),
+    *realtime_params(),
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each mode sample'),
     Param('mode_topic', '', str, "mode input topic ('' = /his/mode_energy or "
           '/his/mode_ratio_estimate)'),

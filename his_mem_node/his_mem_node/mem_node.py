@@ -12,7 +12,7 @@ import time
 from his_ros.convert import decode_counted, fill_mode_energy_sample, stamp_ns, state_arrays
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
-from his_ros.runner import affinity_param, executor_param, sched_param
+from his_ros.runner import executor_param, realtime_params
 from rclpy.node import Node
 
 from his.errors import ParameterError
@@ -36,8 +36,7 @@ SPECS = (
     Param('input_topic', '/his/vehicle_state', str, 'VehicleState topic'),
     Param('output_topic', '/his/mode_energy', str, 'ModeEnergy topic'),
     executor_param(),
-    sched_param(),
-    affinity_param(),
+    *realtime_params(),
 )
 
 

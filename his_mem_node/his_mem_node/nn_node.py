@@ -15,7 +15,7 @@ import numpy as np
 from his_ros.convert import decode_counted, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
-from his_ros.runner import affinity_param, executor_param, sched_param
+from his_ros.runner import executor_param, realtime_params
 from rclpy.node import Node
 
 from his.mem.modes import mode_index
@@ -40,8 +40,7 @@ SPECS = (
     Param('input_topic', '/his/suspension_measurement', str, 'SuspensionMeasurement topic'),
     Param('output_topic', '/his/mode_ratio_nn', str, 'ModeRatioEstimate topic'),
     executor_param(),
-    sched_param(),
-    affinity_param(),
+    *realtime_params(),
 )
 
 

@@ -14,6 +14,6 @@ bool saturated                # the last command was clipped
 uint64 saturation_count       # commands clipped so far
 uint64 command_count          # commands published so far
 float64 compute_time          # wall time of the last control computation (s)
-float64 compute_time_p99      # 99th percentile over the last 1000 computations (s)
+float64 compute_time_p99      # 99th percentile of the last 5000 computations (s)
 string gains_file             # gains file in use
 string fault                  # '' when healthy, else the reason (e.g. 'non-finite command')

@@ -50,7 +50,7 @@ import numpy as np
 from his_ros.convert import fill_measurement, ns_to_stamp
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare, group
-from his_ros.runner import affinity_param, sched_param
+from his_ros.runner import realtime_params
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rig_bridge_node.excitation_params import excitation_specs
@@ -78,8 +78,7 @@ SPECS = (
     Param('duration_s', -1.0, float, "simulated duration (s); 0 = until SIGINT; < 0 = the "
           "scenario's duration (5 s without a scenario)", min=-1.0),
     Param('timing', 'lockstep', str, 'timing mode', choices=('lockstep', 'realtime')),
-    sched_param(),
-    affinity_param(),
+    *realtime_params(),
     Param('frame_id', 'base_link', str, 'header frame_id (ISO 8855 vehicle frame)'),
     Param('state_topic', '/his/vehicle_state', str, 'VehicleState topic'),
     Param('measurement_topic', '/his/suspension_measurement', str, 'SuspensionMeasurement topic'),

@@ -49,6 +49,12 @@ class NodeDiagnostics:
             series = self._times_us[key] = deque(maxlen=5000)
         series.append(seconds * 1e6)
 
+    def percentile(self, key, q):
+        """The q-th percentile (0-100) of the series ``key`` of :meth:`record_latency`, in
+        seconds; NaN while it is empty."""
+        series = self._times_us.get(key)
+        return float(np.percentile(np.asarray(series), q)) * 1e-6 if series else float('nan')
+
     def count(self, key, n=1, warn=None):
         """Add n to counter ``key``; with ``warn`` text, log it (throttled) and raise the level."""
         self.counters[key] += n

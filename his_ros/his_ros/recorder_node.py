@@ -30,7 +30,7 @@ from his_msgs.msg import StepAck
 from his_ros import qos
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
-from his_ros.runner import affinity_param, sched_param
+from his_ros.runner import realtime_params
 
 SPECS = (
     Param('bag_path', '', str, 'bag directory to create'),
@@ -54,8 +54,7 @@ SPECS = (
           "each message of this topic (its type must have a sample_index field); '' = never"),
     Param('drain_timeout_s', 10.0, float, 'on stop, close after this long at most (s)',
           min=0.0, max=600.0),
-    sched_param(),
-    affinity_param(),
+    *realtime_params(),
 )
 
 

@@ -104,7 +104,7 @@ def apply_cpu_affinity(cpus):
     Raises
     ------
     ParameterError
-        For a CPU this process may not use (the message lists the allowed ones).
+        When none of ``cpus`` is a CPU this process may use.
     """
     from his.errors import ParameterError
     cpus = sorted({int(c) for c in cpus if int(c) >= 0})
@@ -119,6 +119,12 @@ def apply_cpu_affinity(cpus):
             raise ParameterError(f'cpu_affinity {cpus}: {exc.strerror} (this machine has '
                                  f'{os.cpu_count()} CPUs)') from None
     return ','.join(map(str, cpus))
+
+
+def realtime_params():
+    """``sched_priority`` and ``cpu_affinity``: the real-time placement of a node process,
+    which :func:`run` applies once the node exists. Splice into a node's specs with ``*``."""
+    return sched_param(), affinity_param()
 
 
 def _executor_kind(node):

@@ -123,6 +123,16 @@ class ModeRatioClassifier:
         return body, {k: v[:2] for k, v in out.items()}
 
 
+def _two_class_probs(g0, g1, u0, u1):
+    """Class probabilities (2, 11) of the segment reading (:func:`interpret.probabilities`
+    ``'segment'``): 1 - u on class g and u on g + 1, per plane."""
+    p = np.zeros((2, 11))
+    p[0, g0], p[1, g1] = 1.0 - u0, 1.0 - u1
+    p[0, g0 + 1] += u0
+    p[1, g1 + 1] += u1
+    return p
+
+
 class StreamingEstimator:
     """Sample-by-sample inference with validity flags (the node's core).
 
@@ -311,8 +321,9 @@ class StreamingEstimator:
                 z[:, 4:6] = self.acc
             kern.run()
             t0, t1, g0, g1, u0, u1 = kern.out[22:28].tolist()
-            y = kern.out[:22].reshape(2, 11).copy()
             seg = (int(g0), int(g1)), (u0, u1)
+            if not self.segment:
+                y = kern.out[:22].reshape(2, 11).copy()
         else:
             z = np.concatenate([sig, self.rate, self.acc] if self.second
                                else [sig, self.rate], axis=1)                  # (2, k)
@@ -328,14 +339,8 @@ class StreamingEstimator:
             np.minimum(y, 1.0, out=y)
             np.maximum(y, -1.0, out=y)
         if self.segment:                 # two nonzero classes: expected ratio and spread
-            if seg is None:
-                p, (g0, g1), (u0, u1) = self._segment_probs(y)   # from Python scalars
-            else:
-                (g0, g1), (u0, u1) = seg
-                p = np.zeros((2, 11))
-                p[0, g0], p[1, g1] = 1.0 - u0, 1.0 - u1
-                p[0, g0 + 1] += u0
-                p[1, g1 + 1] += u1
+            (g0, g1), (u0, u1) = seg if seg is not None else self._segment(y)
+            p = _two_class_probs(g0, g1, u0, u1)
             c = self._class_list
             r0, r1 = (1.0 - u0) * c[g0] + u0 * c[g0 + 1], (1.0 - u1) * c[g1] + u1 * c[g1 + 1]
             s0 = (1.0 - u0) * (c[g0] - r0) ** 2 + u0 * (c[g0 + 1] - r0) ** 2
@@ -358,12 +363,10 @@ class StreamingEstimator:
         self.have |= ok
         return (float(sharp.min()) if ok.all() else 0.0), tot
 
-    def _segment_probs(self, y):
-        """:func:`interpret.probabilities` ``'segment'`` for the two planes: (p (2, 11), the
-        segment index per plane, the position t per plane), the last two as Python scalars.
-
-        :func:`interpret.segment_projection` inlined for two rows (same expressions).
-        """
+    @staticmethod
+    def _segment(y):
+        """:func:`interpret.segment_projection` inlined for the two planes' outputs y (2, 11):
+        (segment index per plane, position t per plane), as Python scalars."""
         add = np.add.reduce
         base = add(y * y, axis=1) + 2.0 * add(y, axis=1) + 11.0
         lo = y[:, :-1]
@@ -371,12 +374,7 @@ class StreamingEstimator:
         t = np.minimum(np.maximum(traw, 0.0), 1.0)
         d2 = base[:, None] - 4.0 * lo - 16.0 * t * traw + 8.0 * t * t
         g0, g1 = d2.argmin(axis=1).tolist()
-        u0, u1 = float(t[0, g0]), float(t[1, g1])
-        p = np.zeros((2, 11))
-        p[0, g0], p[1, g1] = 1.0 - u0, 1.0 - u1
-        p[0, g0 + 1] += u0
-        p[1, g1 + 1] += u1
-        return p, (g0, g1), (u0, u1)
+        return (g0, g1), (float(t[0, g0]), float(t[1, g1]))
 
     def _eq_4_12_probs(self, y):
         """Eqs 4.11-4.12 (``'floor'`` / ``'thesis'``) for the two planes (2, 11)."""
