@@ -144,9 +144,11 @@ def test_every_message_up_to_the_last_chunk_is_intact_and_in_order(killed):
     energies = msgs['/his/mode_energy']
     mem = MotionModeEnergy(model, alpha=mem_cfg['alpha_J'], beta=mem_cfg['beta_J'])
     zg = np.array([m.z_g for m in msgs['/his/vehicle_state']])
-    # mem_node's own code path (compute_one per sample): equal to the bit
-    ref = recompute(mem, X[:len(energies)], zg[:len(energies)], 'node')
-    np.testing.assert_array_equal([e.energy for e in energies], ref.energy)
+    # mem_node's own code path (compute_one per sample): equal to the bit, for every sample
+    # whose state was recovered too (the kill can cut a chunk between the two topics)
+    k = min(len(energies), n)
+    ref = recompute(mem, X[:k], zg[:k], 'node')
+    np.testing.assert_array_equal([e.energy for e in energies[:k]], ref.energy)
 
 
 def test_reindex_recovers_the_metadata(killed, ros_env, tmp_path):
