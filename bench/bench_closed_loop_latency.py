@@ -93,9 +93,11 @@ def children_for(phase, a, env, logdir):
                                '-p', f'executor:={a.executor}'], env, logdir)]
     ack = ['-p', f'lockstep_ack:={"true" if phase == "lockstep" else "false"}']
     rt = phase == 'realtime' and a.sched_priority > 0
-    servo_prio = ['-p', f'sched_priority:={a.sched_priority}'] if rt else []
+    pm_qos = (['-p', f'cpu_dma_latency_us:={a.cpu_dma_latency}'] if phase == 'realtime'
+              else [])
+    servo_prio = (['-p', f'sched_priority:={a.sched_priority}'] if rt else []) + pm_qos
     mode_prio = (['-p', f'sched_priority:={a.mode_priority or a.sched_priority}'] if rt
-                 else [])
+                 else []) + pm_qos
     publish = 'every_update' if phase == 'lockstep' else a.supervisor_publish
     return [
         Child('mem', ['mem_node', '--ros-args', '-r', '__node:=mem', '-p', 'max_age_s:=0.0',
@@ -123,6 +125,11 @@ def run_phase(phase, a, env, logdir, running):
     kids = children_for(phase, a, env, logdir)
     if phase == 'realtime' and a.sched_priority > 0:
         print(f'# bench process: {apply_sched_priority(a.sched_priority)}', flush=True)
+    qos_fd = None
+    if phase == 'realtime' and a.cpu_dma_latency >= 0:   # the plant's request, as the stack
+        from his_ros.runner import hold_cpu_dma_latency
+        qos_fd, held = hold_cpu_dma_latency(a.cpu_dma_latency)
+        print(f'# PM QoS cpu_dma_latency: {held}', flush=True)
     running.extend(kids)
     lockstep = phase == 'lockstep'
     n_warm = int(a.warmup * a.rate)
@@ -238,6 +245,8 @@ def run_phase(phase, a, env, logdir, running):
         node.destroy_node()
         if phase == 'realtime' and a.sched_priority > 0:
             apply_sched_priority(0)
+        if qos_fd is not None:
+            os.close(qos_fd)
     meas = np.arange(total) >= n_warm
     if per_sample_cfg or phase == 'echo':
         back = (t_cmd >= 0) & (t_cfg >= 0)
@@ -300,6 +309,9 @@ def main(argv=None):
                     help='real-time phase: SCHED_FIFO priority of the controller and of this '
                          'process (the plant), as config/closed_loop_realtime.yaml; 0 = normal '
                          'scheduling')
+    ap.add_argument('--cpu-dma-latency', type=int, default=0,
+                    help='real-time phase: PM QoS cpu_dma_latency_us held by this process and '
+                         'the nodes, as config/closed_loop_realtime.yaml; -1 = no request')
     ap.add_argument('--mode-priority', type=int, default=0,
                     help='real-time phase: SCHED_FIFO priority of mem and supervisor (0 = the '
                          'same as --sched-priority)')

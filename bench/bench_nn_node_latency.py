@@ -115,6 +115,7 @@ def run_phase(kind, a, env, logdir, children):
         cmd = ['nn_node', '--ros-args', '-r', '__node:=nn']
     cmd += ['-p', f'qos:={a.qos}', '-p', f'executor:={a.executor}',
             '-p', f'sched_priority:={a.sched_priority}',
+            '-p', f'cpu_dma_latency_us:={a.cpu_dma_latency}',
             '-p', f'cpu_affinity:=[{",".join(map(str, a.node_cpus or [-1]))}]']
     child = Child(kind, cmd, env, logdir)
     children.append(child)
@@ -237,6 +238,9 @@ def main(argv=None):
     ap.add_argument('--startup-timeout', type=float, default=30.0)
     ap.add_argument('--seed', type=int, default=20240611)
     ap.add_argument('--offline-samples', type=int, default=5000)
+    ap.add_argument('--cpu-dma-latency', type=int, default=0,
+                    help='cpu_dma_latency_us of both nodes (PM QoS: idle CPUs poll instead '
+                    'of sleeping, as config/closed_loop_realtime.yaml); -1 = no request')
     ap.add_argument('--phases', default='mem,nn', help='node phases in order (mem, nn)')
     ap.add_argument('--json', action='store_true')
     a = ap.parse_args(argv)

@@ -12,10 +12,15 @@
 # - every node SCHED_FIFO (sched_priority; the recorder one below the loop), so other
 #   processes on the machine do not preempt the loop; without CAP_SYS_NICE or an rtprio
 #   limit each node logs a warning and runs under normal scheduling.
+# - the loop nodes hold a PM QoS CPU latency request of 0 us (cpu_dma_latency_us): idle
+#   CPUs poll instead of sleeping, so a 1 kHz callback starts with warm caches (on this
+#   2-vCPU VM it halves the nodes' p99 callback time; docs/controller-nodes.md). Costs
+#   idle power; without write access to /dev/cpu_dma_latency each node logs a warning.
 # Not deterministic: which samples each node drops depends on the machine's load.
 plant:
   ros__parameters:
     sched_priority: 50             # SCHED_FIFO (his_ros.runner); refused -> warning, normal
+    cpu_dma_latency_us: 0          # PM QoS request held while running; refused -> warning
     vehicle: suv_table3_2          # thesis Table 3.2
     model: 10dof                   # nonlinear car with Magic Formula tyres
     scenario: brake_steer_80kmh    # his/data/scenarios/brake_steer_80kmh.yaml
@@ -45,6 +50,7 @@ plant:
 mem:
   ros__parameters:
     sched_priority: 50             # SCHED_FIFO, as the plant
+    cpu_dma_latency_us: 0          # PM QoS, as the plant
     vehicle: suv_table3_2
     use_sim_time: false
     alpha_J: 20.0                  # Table 3.1 thresholds (J)
@@ -55,6 +61,7 @@ mem:
 supervisor:
   ros__parameters:
     sched_priority: 50             # SCHED_FIFO, as the plant
+    cpu_dma_latency_us: 0          # PM QoS, as the plant
     use_sim_time: false
     update_on: mode_energy
     dwell_time_s: 0.5
@@ -78,6 +85,7 @@ supervisor:
 controller:
   ros__parameters:
     sched_priority: 50             # SCHED_FIFO, as the plant
+    cpu_dma_latency_us: 0          # PM QoS, as the plant
     use_sim_time: false
     architecture: active_his
     gains_file: shipped

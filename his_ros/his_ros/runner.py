@@ -9,6 +9,7 @@ the node is destroyed and rclpy shut down. Exit codes: 0 clean (also after SIGIN
 
 import os
 import signal
+import struct
 import sys
 import threading
 
@@ -121,10 +122,50 @@ def apply_cpu_affinity(cpus):
     return ','.join(map(str, cpus))
 
 
+def dma_latency_param():
+    """The ``cpu_dma_latency_us`` parameter of a node; :func:`run` holds it while the node
+    runs."""
+    from his_ros.params import Param
+    return Param('cpu_dma_latency_us', -1, int, 'real time: hold a Linux PM QoS CPU latency '
+                 'request (/dev/cpu_dma_latency, us) while the node runs, so idle CPUs stay '
+                 'out of deep sleep states and a 1 kHz callback starts with warm caches (0: '
+                 'poll when idle; costs idle power); needs write access to the device, else a '
+                 'warning; -1 = no request', min=-1, max=2_000_000_000)
+
+
+#: Linux PM QoS device: a process writes a 32-bit latency (us) and keeps the file open; the
+#: kernel honours the smallest open request and drops it when the file is closed
+#: (Documentation/power/pm_qos_interface.rst).
+DMA_LATENCY_DEVICE = '/dev/cpu_dma_latency'
+
+
+def hold_cpu_dma_latency(us, device=DMA_LATENCY_DEVICE):
+    """Request a CPU wake-up latency of ``us`` microseconds for as long as the returned file
+    descriptor stays open (Linux PM QoS).
+
+    Returns
+    -------
+    (int or None, str)
+        The open descriptor (close it to drop the request), or None with the refusal in the
+        text (no device, no permission); the text is ``'<us> us'`` when held.
+    """
+    try:
+        fd = os.open(device, os.O_WRONLY)
+    except OSError as exc:
+        return None, f'none ({device}: {exc.strerror or exc})'
+    try:
+        os.write(fd, struct.pack('i', int(us)))
+    except OSError as exc:
+        os.close(fd)
+        return None, f'none ({device}: {exc.strerror or exc})'
+    return fd, f'{int(us)} us'
+
+
 def realtime_params():
-    """``sched_priority`` and ``cpu_affinity``: the real-time placement of a node process,
-    which :func:`run` applies once the node exists. Splice into a node's specs with ``*``."""
-    return sched_param(), affinity_param()
+    """``sched_priority``, ``cpu_affinity`` and ``cpu_dma_latency_us``: the real-time
+    placement of a node process, which :func:`run` applies once the node exists. Splice
+    into a node's specs with ``*``."""
+    return sched_param(), affinity_param(), dma_latency_param()
 
 
 def _executor_kind(node):
@@ -159,8 +200,16 @@ def run(node_factory, args=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
+    qos_fd = None
     try:
         node = node_factory(stop)
+        if node.has_parameter('cpu_dma_latency_us') and \
+                node.get_parameter('cpu_dma_latency_us').value >= 0:
+            qos_fd, held = hold_cpu_dma_latency(node.get_parameter('cpu_dma_latency_us').value)
+            (node.get_logger().info if qos_fd is not None else node.get_logger().warning)(
+                f'cpu_dma_latency: {held}')
+            if getattr(node, 'diag', None) is not None:
+                node.diag.set_value('cpu_dma_latency', held)
         if node.has_parameter('cpu_affinity'):
             cpus = apply_cpu_affinity(node.get_parameter('cpu_affinity').value)
             if cpus != 'all' and getattr(node, 'diag', None) is not None:
@@ -190,4 +239,6 @@ def run(node_factory, args=None):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        if qos_fd is not None:
+            os.close(qos_fd)           # drops the PM QoS request
     return code

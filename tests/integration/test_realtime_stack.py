@@ -146,14 +146,20 @@ def test_realtime_plant_counts_overruns_and_stale_commands(rt_bag):
 
 
 def test_realtime_nodes_report_their_scheduling(rt_bag):
-    """config/closed_loop_realtime.yaml asks SCHED_FIFO (sched_priority) of every node: each
-    reports on /diagnostics what it got, the priority or the refusal (his_ros.runner)."""
+    """config/closed_loop_realtime.yaml asks SCHED_FIFO (sched_priority) of every node and a
+    0 us PM QoS latency (cpu_dma_latency_us) of the loop nodes: each reports on /diagnostics
+    what it got, the setting or the refusal (his_ros.runner)."""
     msgs, _ = rt_bag
     for name, prio in (('plant', 50), ('mem', 50), ('supervisor', 50), ('controller', 50),
                        ('recorder', 40)):
         got = _plant_values(msgs['/diagnostics'], f'/{name}').get('scheduling', '')
         assert got == f'SCHED_FIFO {prio}' or got.startswith(
             f'normal (SCHED_FIFO {prio} refused'), (name, got)
+        qos = _plant_values(msgs['/diagnostics'], f'/{name}').get('cpu_dma_latency')
+        if name == 'recorder':                  # not a loop node: no PM QoS request
+            assert qos is None, qos
+        else:                                   # held, or the refusal (his_ros.runner)
+            assert qos == '0 us' or qos.startswith('none (/dev/cpu_dma_latency: '), (name, qos)
 
 
 def test_stale_command_commands_zero():

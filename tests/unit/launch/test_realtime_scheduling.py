@@ -85,3 +85,49 @@ def test_cpu_affinity_pins_every_thread_and_refuses_a_missing_cpu():
     assert r['masks'] == [[r['first']]]                 # every thread, the worker too
     assert r['bad'].startswith('cpu_affinity [4095]: ') and 'CPUs' in r['bad']
     assert r['all'] == 'all'                           # [-1]: no restriction
+
+
+DMA_CHILD = r"""
+import json, os, struct
+from his_ros.runner import DMA_LATENCY_DEVICE, hold_cpu_dma_latency
+
+def current():
+    fd = os.open(DMA_LATENCY_DEVICE, os.O_RDONLY)
+    try:
+        return struct.unpack('i', os.read(fd, 4))[0]
+    finally:
+        os.close(fd)
+
+missing = hold_cpu_dma_latency(0, device='/nonexistent/cpu_dma_latency')
+fd, held = hold_cpu_dma_latency(US)
+during = current() if fd is not None else None
+if fd is not None:
+    os.close(fd)
+print(json.dumps({'missing': [missing[0], missing[1]], 'held': held, 'ok': fd is not None,
+                  'during': during}))
+"""
+
+
+def test_cpu_dma_latency_is_held_while_open_or_refused_clearly():
+    """Linux PM QoS (Documentation/power/pm_qos_interface.rst): while the descriptor is open
+    the device reads back at most the requested latency (the smallest open request wins);
+    a missing device is a refusal in the text, never an exception."""
+    import os
+    us = 3
+    proc = subprocess.run([sys.executable, '-c', DMA_CHILD.replace('US', str(us))],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout)
+    assert r['missing'][0] is None and r['missing'][1].startswith(
+        'none (/nonexistent/cpu_dma_latency: '), r['missing']
+    if not os.access('/dev/cpu_dma_latency', os.W_OK):
+        assert not r['ok'] and r['held'].startswith('none (/dev/cpu_dma_latency: ')
+        pytest.skip('no write access to /dev/cpu_dma_latency: only the refusal is checked')
+    assert r['ok'] and r['held'] == f'{us} us'
+    assert r['during'] <= us
+
+
+def test_cpu_dma_latency_parameter_range():
+    from his_ros.runner import dma_latency_param
+    p = dma_latency_param()
+    assert (p.name, p.default, p.min) == ('cpu_dma_latency_us', -1, -1)
