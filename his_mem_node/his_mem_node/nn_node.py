@@ -11,7 +11,6 @@ Undecodable or out-of-order messages are dropped and counted.
 
 import time
 
-import numpy as np
 from his_ros.convert import decode_counted, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare
@@ -25,6 +24,7 @@ from his_msgs.msg import ModeRatioEstimate, StepAck, SuspensionMeasurement
 from his_ros import qos
 
 CORNERS = ('FL', 'FR', 'RL', 'RR')
+ALL_USED = [True] * 4          # deflection_used of a sample with every channel used
 BODY_SLOTS = (mode_index('body_bounce'), mode_index('body_pitch'), mode_index('body_roll'))
 
 SPECS = (
@@ -92,15 +92,14 @@ class NnNode(Node):
                 f'dropped SuspensionMeasurement {msg.sample_index}: stamp not increasing'))
             return
         self.last_stamp = ns
-        s = np.asarray(msg.deflection, dtype=float)
         if self.t0_ns is None:
             self.t0_ns = ns
         # time from the first stamp: epoch seconds in a float64 carry only ~0.24 us, which
-        # would make 1 kHz stamps look jittered (5e-4 of dt) to the Savitzky-Golay rates
-        r = self.est.step((ns - self.t0_ns) * 1e-9, s,
-                          np.asarray(msg.deflection_valid, dtype=bool))
-        bad = ~r['used']
-        if bad.any():
+        # would make 1 kHz stamps look jittered (5e-4 of dt) to the Savitzky-Golay rates.
+        # deflection is a float64 (4,) array, deflection_valid a list of 4 bools (rosidl)
+        r = self.est.step((ns - self.t0_ns) * 1e-9, msg.deflection, msg.deflection_valid)
+        if not r['all_used']:
+            bad = ~r['used']
             names = ','.join(c for c, b in zip(CORNERS, bad, strict=True) if b)
             for c, b in zip(CORNERS, bad, strict=True):
                 if b:
@@ -108,9 +107,9 @@ class NnNode(Node):
             self.diag.count('degraded_samples', warn=(
                 f'sample {msg.sample_index}: deflection channel(s) {names} invalid or '
                 f'non-finite; confidence {r["confidence"]:.2f}'))
-        for plane, ok in r['planes_ok'].items():
-            if not ok:
-                self.diag.count(f'{plane}_plane_held')
+            for plane, ok in r['planes_ok'].items():
+                if not ok:
+                    self.diag.count(f'{plane}_plane_held')
         out = self._fill(msg, r)
         self.diag.record_latency(time.perf_counter() - t0, 'inference')  # payload -> estimate
         self.pub.publish(out)
@@ -133,7 +132,7 @@ class NnNode(Node):
         ratios = (r['bounce'], r['pitch'], r['roll'])
         out.dominant_mode = BODY_SLOTS[ratios.index(max(ratios))]
         out.confidence = r['confidence']
-        out.deflection_used = r['used'].tolist()
+        out.deflection_used = ALL_USED if r['all_used'] else r['used'].tolist()
         out.energy_feature_total = r['energy']
         return out
 

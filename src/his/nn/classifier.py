@@ -183,6 +183,10 @@ class StreamingEstimator:
         self._fast_ready = False
         self._all_used = np.array([4.0, 4.0])
         self._all_ok4, self._all_ok2 = np.ones(4, bool), np.ones(2, bool)
+        # the whole fast-path step in C (his.nn.infer_kernel.step2) when available; it works
+        # on the arrays above in place, which the Python paths therefore never rebind
+        self._classes_c = np.ascontiguousarray(self._classes, dtype=float)
+        self._fused = infer_kernel.make_fused(self)
 
     @property
     def ratio(self):
@@ -191,7 +195,7 @@ class StreamingEstimator:
 
     @property
     def prob(self):
-        return {p: self.probs[i] for i, p in enumerate(PLANES)}
+        return {p: self.probs[i].copy() for i, p in enumerate(PLANES)}
 
     def _signals(self, s4, ok4):
         """Plane signals (2, 2), channels used per plane, plane ok (2,), corners used (2,)."""
@@ -226,6 +230,8 @@ class StreamingEstimator:
             s = deflection.tolist() if isinstance(deflection, np.ndarray) else list(deflection)
             if all(valid) and all(map(math.isfinite, s)):
                 return self._step_fast(t, s)
+        if self._fused is not None and self._fused.owns:
+            self._fused.unload()                   # the filters' state back to Python
         s4 = np.asarray(deflection, dtype=float)
         ok4 = np.asarray(valid, dtype=bool) & np.isfinite(s4)
         dt = None if self.t_prev is None else t - self.t_prev
@@ -239,7 +245,7 @@ class StreamingEstimator:
             if dt is not None and dt > 0:
                 a = dt / (self.tau + dt)
                 self.rate += a * ((sig - self.prev) / dt - self.rate)
-            self.prev = sig
+            self.prev[:] = sig
         else:
             for i in range(2):
                 if not ok[i]:                      # hold the ratio, forget the filter
@@ -271,8 +277,22 @@ class StreamingEstimator:
     def _step_fast(self, t, s):
         """All four channels valid and finite, filter running: no masks, no copies."""
         dt = t - self.t_prev
-        self.t_prev = t
         s0, s1, s2, s3 = s
+        fused = self._fused
+        if fused is not None:                      # the lines below, and _infer, in C
+            if not fused.owns:
+                fused.load()
+                self.have[:] = True                # (it always is once the filters run)
+            if fused.run(s0, s1, s2, s3, dt):
+                self.t_prev = t
+                c = fused.res.copy()
+                v = c.tolist()
+                return {'bounce': v[0], 'pitch': v[1], 'roll': v[2], 'pitch_plane': v[3],
+                        'roll_plane': v[4], 'pitch_prob': c[7:18], 'roll_prob': c[18:29],
+                        'confidence': v[5], 'used': self._all_ok4, 'all_used': True,
+                        'energy': v[6], 'planes_ok': {'pitch': True, 'roll': True}}
+            fused.unload()                         # outside step2: the Python lines
+        self.t_prev = t
         sig = np.array([[s0 + s1, s2 + s3], [s0 + s2, s1 + s3]]) * 0.5   # PLANE_MAPS
         if not self.lowpass:
             f0, f1 = self.filters
@@ -283,7 +303,7 @@ class StreamingEstimator:
         elif dt > 0:
             a = dt / (self.tau + dt)
             self.rate += a * ((sig - self.prev) / dt - self.rate)
-        self.prev = sig
+        self.prev[:] = sig
         conf, tot = self._infer(sig, self._all_used, None)
         return self._result(self._all_ok4, self._all_ok2, conf, float(tot.sum()))
 
@@ -356,7 +376,7 @@ class StreamingEstimator:
                           max(0.0, 1.0 - 2.0 * math.sqrt(s1)) * n1 / 4.0])
         tot = np.array([t0, t1])
         if ok is None:
-            self.probs, self.ratios, self.energies = p, ratio, tot
+            self.probs[:], self.ratios[:], self.energies[:] = p, ratio, tot   # in place
             self.have[:] = True
             return float(min(sharp[0], sharp[1])), tot
         self.probs[ok], self.ratios[ok], self.energies[ok] = p[ok], ratio[ok], tot[ok]
@@ -406,5 +426,6 @@ class StreamingEstimator:
         return {'bounce': float(body[0]), 'pitch': float(body[1]), 'roll': float(body[2]),
                 'pitch_plane': a, 'roll_plane': b,
                 'pitch_prob': self.probs[0].copy(), 'roll_prob': self.probs[1].copy(),
-                'confidence': min(max(conf, 0.0), 1.0), 'used': ok4, 'energy': energy,
+                'confidence': min(max(conf, 0.0), 1.0), 'used': ok4,
+                'all_used': bool(ok4.all()), 'energy': energy,
                 'planes_ok': {p: bool(ok[i]) for i, p in enumerate(PLANES)}}

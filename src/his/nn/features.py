@@ -393,6 +393,11 @@ class SavGolRate:
         # slope and curvature weights stacked: one product per step
         self._w12 = ([np.vstack([w1, w2]) for w1, w2 in zip(self._w, self._w2, strict=True)]
                      if accel else None)
+        # double ring buffer: sample k is stored at k % W and k % W + W, so the last W
+        # samples are always the contiguous slice [head + 1, head + 1 + W). Allocated once
+        # (reset clears it in place): his.nn.infer_kernel.FusedStep works on these arrays.
+        self._buf = np.zeros((2 * self.window, self.n))
+        self._tb = np.zeros(2 * self.window)
         self.reset()
 
     @property
@@ -412,10 +417,8 @@ class SavGolRate:
 
     def reset(self, s=None):
         """Forget the history (the next sample starts a new fit)."""
-        # double ring buffer: sample k is stored at k % W and k % W + W, so the last W
-        # samples are always the contiguous slice [head + 1, head + 1 + W)
-        self._buf = np.zeros((2 * self.window, self.n))
-        self._tb = np.zeros(2 * self.window)
+        self._buf.fill(0.0)
+        self._tb.fill(0.0)
         self._head = self.window - 1
         self._m = 0
         self._t_last = 0.0

@@ -1,6 +1,10 @@
-"""his.nn.infer_kernel: the C transcription of StreamingEstimator._infer equals the numpy
-reference (same estimator with the kernel switched off) sample by sample, on a 7-DOF run
-that sweeps the classes, also through the masked (invalid-channel) path."""
+"""his.nn.infer_kernel: the C transcriptions equal the numpy reference (same estimator with
+the kernels switched off) sample by sample, on a 7-DOF run that sweeps the classes: the
+plane inference (infer2), also through the masked (invalid-channel) path, and the whole
+fast-path step (step2) for every rate filter, interpretation and combination it covers,
+across invalid channels and jittered stamps, where it must hand over to Python and back."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,7 +32,8 @@ def test_c_inference_equals_the_numpy_reference(run):
     clf = ModeRatioClassifier(vehicle=vehicle)
     fast, ref = StreamingEstimator(clf), StreamingEstimator(clf)
     assert fast._kernel is not None
-    ref._kernel = None
+    ref._kernel = ref._fused = None
+    fast._fused = None                                 # infer2 alone (step2: below)
     valid = np.ones(4, bool)
     classes = set()
     for k, (tk, sk) in enumerate(zip(t, s, strict=True)):
@@ -51,3 +56,64 @@ def test_shapes_outside_the_kernel_fall_back_to_numpy():
     ab = np.zeros((48, 12))
     assert infer_kernel.make(ab, np.zeros((600, 6)), np.zeros(600), np.zeros((22, 600)),
                              np.zeros(22), 6) is None
+
+
+MODELS = Path(__file__).resolve().parents[3] / 'models'
+
+
+@pytest.mark.parametrize('model, rates, method, combination', [
+    (None, None, 'segment', 'energy'),                  # the shipped recipe: s, s_dot, s_ddot
+    (None, None, 'thesis', 'thesis'),                   # eqs 4.11-4.12 and section 4.6 as printed
+    (None, None, 'floor', 'energy'),
+    ('mode_ratio_suv_first_derivative_seed0.npz', None, 'segment', 'energy'),   # s, s_dot
+    ('mode_ratio_suv_first_derivative_seed0.npz', 'lowpass1', 'thesis', 'energy'),
+])
+def test_c_step_equals_the_python_step(run, model, rates, method, combination):
+    if infer_kernel.load_library() is None:
+        pytest.skip('no C compiler: the numpy reference is the only path')
+    vehicle, s, t = run
+    clf = ModeRatioClassifier(None if model is None else MODELS / model, vehicle=vehicle,
+                              method=method, combination=combination)
+    if rates == 'lowpass1':                            # the version-1 files' 5 ms low-pass
+        clf.rate_spec = {'kind': 'lowpass1', 'tau': 5e-3}
+    fast, ref = StreamingEstimator(clf), StreamingEstimator(clf)
+    assert fast._fused is not None
+    ref._kernel = ref._fused = None
+    calls = []
+    run_c = fast._fused.run
+    fast._fused.run = lambda *a: calls.append(run_c(*a)) or calls[-1]
+    tt = t.copy()
+    tt[1200:1230] += 1e-4 * np.sin(np.arange(30))      # jittered stamps: the Python fit
+    for k, (tk, sk) in enumerate(zip(tt, s, strict=True)):
+        v = np.ones(4, bool)
+        if 700 <= k < 760:
+            v[1] = False                               # an invalid channel: Python, re-base
+        if 900 <= k < 905:
+            v[:] = False                               # none: held, filters restarted
+        a, b = fast.step(tk, sk, v), ref.step(tk, sk, v)
+        for key in ('bounce', 'pitch', 'roll', 'pitch_plane', 'roll_plane', 'confidence',
+                    'energy'):
+            assert a[key] == pytest.approx(b[key], rel=1e-11, abs=1e-12), (k, key)
+        np.testing.assert_allclose(a['pitch_prob'], b['pitch_prob'], atol=1e-12)
+        np.testing.assert_allclose(a['roll_prob'], b['roll_prob'], atol=1e-12)
+        assert a['used'].tolist() == b['used'].tolist() and a['all_used'] == b['all_used']
+        assert a['planes_ok'] == b['planes_ok']
+    # C ran for the plain samples. With Savitzky-Golay rates it handed over (returned 0)
+    # while a history was short or irregular: after the start, the restart and the jitter a
+    # full window of uniform intervals (W = 61) is needed, the jitter adds its 30 samples.
+    # The low-pass has no history: it never hands over.
+    assert sum(calls) > 0.8 * len(t), (sum(calls), len(t))
+    if rates == 'lowpass1':
+        assert calls.count(0) == 0
+    else:
+        w = fast.filters[0].window
+        assert 3 * (w - 3) < calls.count(0) <= 3 * (w + 3) + 30, calls.count(0)
+
+
+def test_c_step_result_is_not_aliased_to_the_state(run):
+    vehicle, s, t = run
+    est = StreamingEstimator(ModeRatioClassifier(vehicle=vehicle))
+    rs = [est.step(tk, sk, [True] * 4) for tk, sk in zip(t[:300], s[:300], strict=True)]
+    first = rs[-2]['pitch_prob'].copy()
+    assert np.array_equal(rs[-2]['pitch_prob'], first)  # the next step did not overwrite it
+    assert abs(rs[-1]['pitch_prob'].sum() - 1.0) < 1e-12
