@@ -6,7 +6,9 @@ Three figures, one run:
 1. ``offline``: ``StreamingEstimator.step`` (the nn_node's per-sample work: rate filter,
    features, two 3-45-11 networks, eq 4.11-4.12, combination) timed in this process on
    the deflections of a 7-DOF run, p50/p99 over ``--offline-samples`` calls, and
-   ``MotionModeEnergy.compute`` on one state as the mem_node's equivalent.
+   ``MotionModeEnergy.compute`` on one state as the mem_node's equivalent; and
+   ``offline_paced_1ms``, the same with a 0.9 ms sleep before each call (each starts with
+   cold caches, as in a 1 kHz node).
 2. ``mem`` phase: ``mem_node`` (VehicleState -> ModeEnergy) as a child process, fed at
    1 kHz; round-trip latency and, from its /diagnostics, the in-node times over the last
    5000 samples: ``compute_p99_us`` (serialized payload in the callback -> ModeEnergy
@@ -18,7 +20,9 @@ Three figures, one run:
 Both nodes and this process run SCHED_FIFO (``--sched-priority``, default 50, as a
 real-time deployment; 0 = normal scheduling), and the node under test has a CPU of its
 own (``--node-cpus``, default the last CPU; this process runs on the others): at 1 kHz a
-callback that shares its core with the publisher starts with cold caches.
+callback that shares its core with the publisher starts with cold caches. Both nodes hold
+a PM QoS CPU-latency request (``--cpu-dma-latency``, default 0 us, as
+config/closed_loop_realtime.yaml; -1 = none), so the idle CPU polls instead of halting.
 
 Target: nn_node inference p99 < 300 us: the median, over the one-second /diagnostics
 reports of the run, of its rolling ``inference_p99_us`` (last 5000 samples), against
@@ -71,7 +75,10 @@ def deflection_run(n):
     return model.corner_deflection(run['X'][:, :7])
 
 
-def offline(n):
+def offline(n, pace_s=0.0):
+    """Per-sample work in this process: nn step and MEM compute p50/p99 (us) over n calls,
+    back to back, or each after a ``pace_s`` sleep (as a 1 kHz node's callback: the CPU
+    idles between samples, so each starts with cold caches)."""
     from his.mem import MotionModeEnergy
     from his.models import build_model
     from his.nn.classifier import ModeRatioClassifier, StreamingEstimator
@@ -82,6 +89,8 @@ def offline(n):
     valid = np.ones(4, bool)
     t_nn = np.empty(n)
     for k in range(n):
+        if pace_s:
+            time.sleep(pace_s)
         t0 = time.perf_counter_ns()
         est.step(k * 1e-3, s[k], valid)
         t_nn[k] = (time.perf_counter_ns() - t0) / 1e3
@@ -90,6 +99,8 @@ def offline(n):
     t_mem = np.empty(n)
     for k in range(n):
         X = np.r_[q[k], qd[k]]
+        if pace_s:
+            time.sleep(pace_s)
         t0 = time.perf_counter_ns()
         mem.compute(X, zg[k])
         t_mem[k] = (time.perf_counter_ns() - t0) / 1e3
@@ -175,6 +186,8 @@ def run_phase(kind, a, env, logdir, children):
             wait = t0 + i * period_ns - time.perf_counter_ns()
             if wait > 0:
                 time.sleep(wait * 1e-9)
+            if a.stamps == 'receipt':                 # jittered, as stamped on receipt
+                msg.header.stamp = ns_to_stamp(time.time_ns())
             t_pub[i] = time.perf_counter_ns()
             pub.publish(msg)
         t_end = time.perf_counter_ns()
@@ -241,6 +254,10 @@ def main(argv=None):
     ap.add_argument('--cpu-dma-latency', type=int, default=0,
                     help='cpu_dma_latency_us of both nodes (PM QoS: idle CPUs poll instead '
                     'of sleeping, as config/closed_loop_realtime.yaml); -1 = no request')
+    ap.add_argument('--stamps', choices=('nominal', 'receipt'), default='nominal',
+                    help="measurement stamps: 'nominal' (start + i / rate) or 'receipt' (the "
+                    "wall clock at publication, jittered, as a rig bridge stamps what it "
+                    "receives: nn_node's rate fit then uses the actual stamps)")
     ap.add_argument('--phases', default='mem,nn', help='node phases in order (mem, nn)')
     ap.add_argument('--json', action='store_true')
     a = ap.parse_args(argv)
@@ -256,12 +273,16 @@ def main(argv=None):
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, on_term)
     print(f'# nn_node latency bench: {a.rate:.0f} Hz, {a.duration:g} s per phase, qos {a.qos}, '
-          f'executor {a.executor}, ROS_DOMAIN_ID {domain}, logs in {logdir}', flush=True)
-    res = {'offline': offline(a.offline_samples)}
-    o = res['offline']
-    print(f'offline us: nn step p50 {o["nn_step_us"]["p50"]:.1f} p99 {o["nn_step_us"]["p99"]:.1f}'
-          f'; mem compute (1 state) p50 {o["mem_compute_us"]["p50"]:.1f} '
-          f'p99 {o["mem_compute_us"]["p99"]:.1f}', flush=True)
+          f'executor {a.executor}, stamps {a.stamps}, ROS_DOMAIN_ID {domain}, logs in {logdir}',
+          flush=True)
+    res = {'offline': offline(a.offline_samples),
+           'offline_paced_1ms': offline(min(a.offline_samples, 2000), pace_s=0.0009)}
+    for key, label in (('offline', 'back to back'), ('offline_paced_1ms', 'paced by 1 ms')):
+        o = res[key]
+        print(f'offline us ({label}): nn step p50 {o["nn_step_us"]["p50"]:.1f} p99 '
+              f'{o["nn_step_us"]["p99"]:.1f}; mem compute (1 state) p50 '
+              f'{o["mem_compute_us"]["p50"]:.1f} p99 {o["mem_compute_us"]["p99"]:.1f}',
+              flush=True)
     cpus = sorted(os.sched_getaffinity(0))
     if a.node_cpus == 'auto':
         a.node_cpus = cpus[-1:] if len(cpus) >= 2 else []

@@ -6,7 +6,9 @@ Subscribes ``/his/suspension_measurement`` (his_msgs/SuspensionMeasurement; uses
 ``/his/step_ack``. Inference is plain numpy on a versioned model file (docs/nn.md).
 Invalid or non-finite channels lower the confidence and are counted on /diagnostics; a
 plane without usable channels holds its last ratio, so the ratios are never NaN.
-Undecodable or out-of-order messages are dropped and counted.
+Undecodable, out-of-order or (with ``max_age_s``) stale messages are dropped and counted;
+jumps of the sample index are counted as ``sample_gaps`` (the rate fit then uses the actual
+stamps).
 """
 
 import time
@@ -34,6 +36,9 @@ SPECS = (
           "the model file's", choices=('model', 'segment', 'floor', 'thesis')),
     Param('combination', 'energy', str, 'plane combination of section 4.6 (docs/nn.md)',
           choices=('energy', 'thesis')),
+    Param('max_age_s', 0.0, float, 'drop measurements older than this against the node clock '
+          '(s; stamps and clock must share a time base: sim time or synchronised clocks); '
+          '0 disables', min=0.0, max=3600.0),
     Param('qos', 'lockstep', str, 'QoS of the measurement/estimate topics',
           choices=('lockstep', 'sensor')),
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each sample (lock-step)'),
@@ -71,7 +76,7 @@ class NnNode(Node):
             qos.READER_PROFILES[p['qos']], raw=True,
             event_callbacks=qos.mismatch_callbacks(self, self.diag, p['input_topic'],
                                                    'subscription'))
-        self.last_stamp = None
+        self.last_stamp = self.last_index = None
         self.t0_ns = None              # first stamp: the estimator's time origin
         self.out = ModeRatioEstimate()
         self.get_logger().info(f'NN mode ratios for {vehicle.name}: {p["input_topic"]} -> '
@@ -87,11 +92,19 @@ class NnNode(Node):
     def on_measurement(self, msg, t0=None):
         t0 = time.perf_counter() if t0 is None else t0
         ns = stamp_ns(msg.header.stamp)
+        max_age = self.p['max_age_s']
+        if max_age > 0 and self.get_clock().now().nanoseconds - ns > max_age * 1e9:
+            self.diag.count('dropped_stale', warn=(
+                f'dropped SuspensionMeasurement {msg.sample_index}: older than {max_age} s'))
+            return
         if self.last_stamp is not None and ns <= self.last_stamp:
             self.diag.count('dropped_out_of_order', warn=(
                 f'dropped SuspensionMeasurement {msg.sample_index}: stamp not increasing'))
             return
-        self.last_stamp = ns
+        if self.last_index is not None and msg.sample_index != self.last_index + 1:
+            self.diag.count('sample_gaps', warn=(
+                f'sample index jumped from {self.last_index} to {msg.sample_index}'))
+        self.last_stamp, self.last_index = ns, msg.sample_index
         if self.t0_ns is None:
             self.t0_ns = ns
         # time from the first stamp: epoch seconds in a float64 carry only ~0.24 us, which

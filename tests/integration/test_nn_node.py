@@ -130,3 +130,56 @@ def test_nn_node_with_invalid_channels(nn_process):
     code = nn_process.wait(timeout=10)
     log = nn_process.stdout.read()
     assert code == 0, log[-3000:]
+
+
+def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
+    """max_age_s against the node clock (wall time here, no sim time): a measurement stamped
+    10 s ago is dropped and counted, never estimated; a jump of the sample index is counted
+    as a gap and the estimate goes on."""
+    proc = subprocess.Popen(['nn_node', '--ros-args', '-r', '__node:=nn_stale',
+                             '-p', 'max_age_s:=0.5'], env=in_domain,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rclpy.init()
+    node = rclpy.create_node('nn_stale_tester')
+    try:
+        pub = node.create_publisher(SuspensionMeasurement, '/his/suspension_measurement',
+                                    qos.LOCKSTEP)
+        got, diag = {}, {}
+        node.create_subscription(ModeRatioEstimate, '/his/mode_ratio_nn',
+                                 lambda m: got.__setitem__(m.sample_index, m),
+                                 qos.LOCKSTEP_READER)
+
+        def on_diag(arr):
+            for st in arr.status:
+                if st.name == '/nn_stale':
+                    diag.update({kv.key: kv.value for kv in st.values})
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+        assert _spin_until(node, lambda: pub.get_subscription_count() > 0, 20), \
+            'nn_node did not subscribe'
+        now = time.time_ns()
+        old = now - 10_000_000_000
+        sent = []
+        for k in range(60):
+            m = SuspensionMeasurement()
+            stale = 20 <= k < 25
+            m.header.stamp = ns_to_stamp((old if stale else now) + k * 1_000_000)
+            m.sample_index = k if k < 40 else k + 5          # 5 samples lost after 39
+            m.deflection = [0.01 * math.sin(0.05 * k + c) for c in range(4)]
+            m.deflection_valid = [True] * 4
+            pub.publish(m)
+            if not stale:
+                sent.append(m.sample_index)
+        assert _spin_until(node, lambda: len(got) == len(sent), 20), (len(got), len(sent))
+        assert sorted(got) == sent                           # none of the stale ones
+        assert _spin_until(node, lambda: diag.get('published') == str(len(sent)), 10), diag
+        assert diag['dropped_stale'] == '5'
+        # 19 -> 25 (the stale ones are not seen) and 39 -> 45
+        assert diag['sample_gaps'] == '2'
+        for m in got.values():
+            assert math.isfinite(m.bounce + m.pitch + m.roll)
+        assert proc.poll() is None, 'nn_node died'
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=10) == 0

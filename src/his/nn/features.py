@@ -470,32 +470,37 @@ class SavGolRate:
             else:
                 self.rate = self._w[m] @ hist / dt
         else:                                           # actual stamps
-            # slope of the least-squares polynomial at the newest stamp: e1' (V'V)^-1 V' h
-            # (normal equations of a (deg+1)-square Gram matrix; V has full column rank for
-            # distinct stamps, and tau in [-(m-1), 0] keeps it well conditioned)
-            deg = min(self.order, m - 1)
-            tau = (tk - tk[-1]) / dt
-            if deg == 2:                                # row 1 of the 3x3 inverse, cofactors
-                tau2 = tau * tau
-                s1, s2 = float(tau.sum()), float(tau2.sum())
-                s3, s4 = float(tau2 @ tau), float(tau2 @ tau2)
-                c01, c11, c12 = s2 * s3 - s1 * s4, m * s4 - s2 * s2, s1 * s2 - m * s3
-                det = m * (s2 * s4 - s3 * s3) + s1 * c01 + s2 * (s1 * s3 - s2 * s2)
-                w = (c01 + c11 * tau + c12 * tau2) * (1.0 / det)
-            else:
-                V = np.vander(tau, deg + 1, increasing=True)
-                e1 = np.zeros(deg + 1)
-                e1[1] = 1.0
-                w = V @ np.linalg.solve(V.T @ V, e1)
-            self.rate = w @ hist / dt
-            if self.with_accel:                         # curvature: 2 x coefficient of tau^2
-                self.accel = np.zeros(self.n)
-                if deg >= 2:
-                    V = np.vander(tau, deg + 1, increasing=True)
-                    e2 = np.zeros(deg + 1)
-                    e2[2] = 2.0
-                    self.accel = (V @ np.linalg.solve(V.T @ V, e2)) @ hist / (dt * dt)
+            self.rate, self.accel = self._stamp_fit(tk, hist, dt, min(self.order, m - 1))
         return self.rate.copy()
+
+    def _stamp_fit(self, tk, hist, dt, deg):
+        """Slope and curvature at the newest stamp of the least-squares polynomial of degree
+        ``deg`` through the stamps tk (m,) and samples hist (m, n): rates (n,), second
+        derivatives (n,) (zeros unless ``accel`` and deg >= 2).
+
+        The fit is in ``u = (t - t_newest) / (dt (m - 1))``, in [-1, 0] for a regular
+        history, which keeps the Gram matrix well conditioned (cubic over 61 samples:
+        1.4e4, against 1e11 in sample units); :mod:`his.nn.infer_kernel` fits the same way.
+        """
+        m = len(tk)
+        span = max(m - 1, 1)
+        u = (tk - tk[-1]) / (dt * span)
+        accel = np.zeros(self.n)
+        if deg == 2 and not self.with_accel:            # row 1 of the 3x3 inverse, cofactors
+            u2 = u * u
+            s1, s2 = float(u.sum()), float(u2.sum())
+            s3, s4 = float(u2 @ u), float(u2 @ u2)
+            c01, c11, c12 = s2 * s3 - s1 * s4, m * s4 - s2 * s2, s1 * s2 - m * s3
+            det = m * (s2 * s4 - s3 * s3) + s1 * c01 + s2 * (s1 * s3 - s2 * s2)
+            w = (c01 + c11 * u + c12 * u2) * (1.0 / det)
+            return w @ hist / (span * dt), accel
+        # normal equations of a (deg+1)-square Gram matrix: V has full column rank for
+        # distinct stamps
+        V = np.vander(u, deg + 1, increasing=True)
+        coef = np.linalg.solve(V.T @ V, V.T @ hist)      # (deg + 1, n)
+        if self.with_accel and deg >= 2:
+            accel = 2.0 * coef[2] / (span * dt) ** 2
+        return coef[1] / (span * dt), accel
 
     def filter(self, s, dt):
         """Batch form on a uniformly sampled record s (N, channels); rates (N, channels).

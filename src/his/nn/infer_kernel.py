@@ -20,12 +20,13 @@ Per plane i (pitch, roll), with ``z_i = [s, s_dot(, s_ddot)]`` (k,):
 
 ``step2`` is one whole sample of :meth:`StreamingEstimator._step_fast` (all four channels
 valid and finite, rate filters running): the plane signals, the rate (and second-derivative)
-filter update (:class:`his.nn.features.SavGolRate` on a uniform, full history, or the 5 ms
-low-pass of version-1 files), ``infer2``, the interpretation (eqs 4.11-4.12: segment,
+filter update (:class:`his.nn.features.SavGolRate` on a full history: the FIR weights on
+uniform stamps, the least-squares fit on the actual ones otherwise; or the 5 ms low-pass of
+version-1 files), ``infer2``, the interpretation (eqs 4.11-4.12: segment,
 thesis or floor), the confidence and the plane combination (section 4.6). It works on the
 estimator's own arrays in place, so the Python paths and it share one state; it returns 0,
-having changed nothing, when the sample is outside it (a non-uniform or non-positive
-interval, a history not yet full), and the Python path runs instead. At 1 kHz the cost of a
+having changed nothing, when the sample is outside it (a non-positive interval, a history
+not yet full), and the Python path runs instead. At 1 kHz the cost of a
 step is the number of Python and numpy calls it makes (each starts cold), so one call
 instead of about forty is the point (docs/nn.md "Latency").
 """
@@ -97,6 +98,7 @@ void infer2(const double *z, int k, const double *ab, const double *w1, const do
 typedef struct {
     int kind;              /* 0: 5 ms low-pass, 1: Savitzky-Golay */
     int W;                 /* Savitzky-Golay window */
+    int order;             /* Savitzky-Golay polynomial degree (<= MAX_ORDER) */
     int k;                 /* plane input length: 4 (s, s_dot) or 6 (+ s_ddot) */
     int nh;                /* hidden units of both planes */
     int method;            /* 0 segment, 1 thesis, 2 floor */
@@ -115,23 +117,70 @@ typedef struct {
     double *res;           /* (29,): bounce pitch roll a b confidence energy probs(22) */
 } Est;
 
-static int savgol_ok(const double *st, int W, double dt)
+#define MAX_ORDER 7
+
+/* SavGolRate._stamp_fit: least-squares polynomial of degree deg through the stamps tb (m,)
+   and the two channels hist (m, 2), in u = (t - t_newest) / (dt (m - 1)); normal equations
+   by Cholesky (the Gram matrix is SPD for distinct stamps). Slope and curvature at u = 0. */
+static void stamp_fit(const double *tb, const double *hist, int m, int deg, double dt,
+                      int want_acc, double *rate, double *acc)
 {
-    double last = st[2];
-    return st[4] == W && fabs(dt - last) <= 1e-6 * last && st[3] + 1.0 >= W - 2;
+    int n = deg + 1;
+    double span = m - 1 > 1 ? m - 1 : 1, tl = tb[m - 1];
+    double G[MAX_ORDER + 1][MAX_ORDER + 1] = {{0}}, R[MAX_ORDER + 1][2] = {{0}};
+    double pw[2 * MAX_ORDER + 1];
+    for (int j = 0; j < m; j++) {
+        double u = (tb[j] - tl) / (dt * span);
+        pw[0] = 1.0;
+        for (int a = 1; a < 2 * n - 1; a++) pw[a] = pw[a - 1] * u;
+        for (int a = 0; a < n; a++) {
+            for (int b = 0; b < n; b++) G[a][b] += pw[a + b];
+            R[a][0] += pw[a] * hist[2 * j];
+            R[a][1] += pw[a] * hist[2 * j + 1];
+        }
+    }
+    for (int a = 0; a < n; a++) {          /* G = L L' in place (lower triangle) */
+        for (int b = 0; b <= a; b++) {
+            double v = G[a][b];
+            for (int c = 0; c < b; c++) v -= G[a][c] * G[b][c];
+            G[a][b] = a == b ? sqrt(v) : v / G[b][b];
+        }
+    }
+    for (int c = 0; c < 2; c++) {          /* L y = r, then L' x = y */
+        double y[MAX_ORDER + 1];
+        for (int a = 0; a < n; a++) {
+            double v = R[a][c];
+            for (int b = 0; b < a; b++) v -= G[a][b] * y[b];
+            y[a] = v / G[a][a];
+        }
+        for (int a = n - 1; a >= 0; a--) {
+            double v = y[a];
+            for (int b = a + 1; b < n; b++) v -= G[b][a] * y[b];
+            y[a] = v / G[a][a];
+        }
+        rate[c] = y[1] / (span * dt);
+        if (want_acc) acc[c] = deg >= 2 ? 2.0 * y[2] / ((span * dt) * (span * dt)) : 0.0;
+    }
 }
 
-static void savgol_step(double *st, double *buf, double *tb, int W, const double *sig,
-                        double dt, const double *wr, const double *wa, double *rate,
-                        double *acc)
+/* SavGolRate.step on a full history (m = W): push, then the FIR weights when the last
+   W - 2 intervals are equal (to 1e-6), else the fit on the actual stamps. */
+static void savgol_step(double *st, double *buf, double *tb, int W, int order,
+                        const double *sig, double dt, const double *wr, const double *wa,
+                        double *rate, double *acc)
 {
     int h = ((int)st[0] + 1) % W;
-    double t = st[1] + dt;
-    st[0] = h; st[1] = t; st[2] = dt; st[3] += 1.0;
+    double t = st[1] + dt, last = st[2];
+    st[3] = fabs(dt - last) <= 1e-6 * last ? st[3] + 1.0 : 0.0;
+    st[0] = h; st[1] = t; st[2] = dt;
     buf[2 * h] = buf[2 * (h + W)] = sig[0];
     buf[2 * h + 1] = buf[2 * (h + W) + 1] = sig[1];
     tb[h] = tb[h + W] = t;
     const double *hist = buf + 2 * (h + 1);
+    if (st[3] < W - 2) {
+        stamp_fit(tb + h + 1, hist, W, order < W - 1 ? order : W - 1, dt, wa != 0, rate, acc);
+        return;
+    }
     for (int c = 0; c < 2; c++) {
         double r = 0.0, a = 0.0;
         for (int j = 0; j < W; j++) r += wr[j] * hist[2 * j + c];
@@ -146,14 +195,15 @@ static void savgol_step(double *st, double *buf, double *tb, int W, const double
 int step2(Est *e, double s0, double s1, double s2, double s3, double dt)
 {
     if (!(dt > 0) || !isfinite(dt)) return 0;
-    if (e->kind == 1 && !(savgol_ok(e->st, e->W, dt) && savgol_ok(e->st + 5, e->W, dt)))
-        return 0;
+    if (e->kind == 1 && !(e->st[4] == e->W && e->st[9] == e->W))
+        return 0;                          /* a history not yet full: Python */
     double sig[4] = {(s0 + s1) * 0.5, (s2 + s3) * 0.5, (s0 + s2) * 0.5, (s1 + s3) * 0.5};
     if (e->kind == 1) {
         const double *wa = e->has_acc ? e->wa : 0;
-        savgol_step(e->st, e->buf0, e->tb0, e->W, sig, dt, e->wr, wa, e->rate, e->acc);
-        savgol_step(e->st + 5, e->buf1, e->tb1, e->W, sig + 2, dt, e->wr, wa, e->rate + 2,
-                    e->acc + 2);
+        savgol_step(e->st, e->buf0, e->tb0, e->W, e->order, sig, dt, e->wr, wa, e->rate,
+                    e->acc);
+        savgol_step(e->st + 5, e->buf1, e->tb1, e->W, e->order, sig + 2, dt, e->wr, wa,
+                    e->rate + 2, e->acc + 2);
     } else {
         double a = dt / (e->tau + dt);
         for (int i = 0; i < 4; i++) e->rate[i] += a * ((sig[i] - e->prev[i]) / dt - e->rate[i]);
@@ -226,6 +276,7 @@ int step2(Est *e, double s0, double s1, double s2, double s3, double dt)
 """
 
 MAX_HIDDEN = 512        # h[512] in the C source: both planes' hidden units together
+MAX_ORDER = 7           # MAX_ORDER in the C source: Savitzky-Golay degree of step2's fit
 _LIB = []
 
 
@@ -284,7 +335,7 @@ class FusedState(ctypes.Structure):
     """The C ``Est`` struct: sizes, codes and pointers to the estimator's arrays."""
 
     _fields_ = ([(name, ctypes.c_int) for name in
-                 ('kind', 'W', 'k', 'nh', 'method', 'combination', 'has_acc')]
+                 ('kind', 'W', 'order', 'k', 'nh', 'method', 'combination', 'has_acc')]
                 + [('tau', ctypes.c_double), ('rfloor', ctypes.c_double)]
                 + [(name, _DP) for name in
                    ('st', 'buf0', 'tb0', 'buf1', 'tb1', 'wr', 'wa', 'prev', 'rate', 'acc', 'ab',
@@ -324,7 +375,8 @@ class FusedStep:
         bufs = (f0._buf, f0._tb, f1._buf, f1._tb) if sg else (np.zeros(1),) * 4
         self._keep += list(bufs)
         self.c = FusedState(
-            kind=1 if sg else 0, W=f0.window if sg else 0, k=est._k, nh=w1.shape[0],
+            kind=1 if sg else 0, W=f0.window if sg else 0, order=f0.order if sg else 0,
+            k=est._k, nh=w1.shape[0],
             method=METHODS[est.clf.method], combination=COMBINATIONS[est.clf.combination],
             has_acc=int(est.second), tau=est.tau, rfloor=float(_r_floor()),
             st=ptr(self.st), buf0=ptr(bufs[0]), tb0=ptr(bufs[1]), buf1=ptr(bufs[2]),
@@ -370,7 +422,7 @@ def make_fused(est):
         return None
     if not est.lowpass:
         from his.nn.features import SavGolRate
-        if not all(isinstance(f, SavGolRate) and f.n == 2 for f in est.filters) or \
-                (est.second and not est.filters[0].with_accel):
+        if not all(isinstance(f, SavGolRate) and f.n == 2 and f.order <= MAX_ORDER
+                   for f in est.filters) or (est.second and not est.filters[0].with_accel):
             return None
     return FusedStep(lib, est, kernel)

@@ -2,7 +2,8 @@
 the kernels switched off) sample by sample, on a 7-DOF run that sweeps the classes: the
 plane inference (infer2), also through the masked (invalid-channel) path, and the whole
 fast-path step (step2) for every rate filter, interpretation and combination it covers,
-across invalid channels and jittered stamps, where it must hand over to Python and back."""
+across invalid channels and a restart, where it must hand over to Python and back, and
+across jittered stamps (the fit on the actual stamps)."""
 
 from pathlib import Path
 
@@ -83,7 +84,9 @@ def test_c_step_equals_the_python_step(run, model, rates, method, combination):
     run_c = fast._fused.run
     fast._fused.run = lambda *a: calls.append(run_c(*a)) or calls[-1]
     tt = t.copy()
-    tt[1200:1230] += 1e-4 * np.sin(np.arange(30))      # jittered stamps: the Python fit
+    # jittered stamps (as a rig bridge stamping on receipt): the fit on the actual stamps,
+    # in C as in Python; then regular again, the FIR weights once W - 2 intervals agree
+    tt[1200:1500] += 5e-5 * np.sin(np.arange(300))
     for k, (tk, sk) in enumerate(zip(tt, s, strict=True)):
         v = np.ones(4, bool)
         if 700 <= k < 760:
@@ -91,23 +94,25 @@ def test_c_step_equals_the_python_step(run, model, rates, method, combination):
         if 900 <= k < 905:
             v[:] = False                               # none: held, filters restarted
         a, b = fast.step(tk, sk, v), ref.step(tk, sk, v)
+        # the fit on jittered stamps solves normal equations (Gram matrix condition 1.4e4,
+        # Cholesky in C, LU in numpy): round-off about 1e4 eps there, 1e-12 elsewhere
+        tol = 1e-9 if 1200 <= k < 1600 else 1e-11
         for key in ('bounce', 'pitch', 'roll', 'pitch_plane', 'roll_plane', 'confidence',
                     'energy'):
-            assert a[key] == pytest.approx(b[key], rel=1e-11, abs=1e-12), (k, key)
-        np.testing.assert_allclose(a['pitch_prob'], b['pitch_prob'], atol=1e-12)
-        np.testing.assert_allclose(a['roll_prob'], b['roll_prob'], atol=1e-12)
+            assert a[key] == pytest.approx(b[key], rel=tol, abs=tol), (k, key)
+        np.testing.assert_allclose(a['pitch_prob'], b['pitch_prob'], atol=tol)
+        np.testing.assert_allclose(a['roll_prob'], b['roll_prob'], atol=tol)
         assert a['used'].tolist() == b['used'].tolist() and a['all_used'] == b['all_used']
         assert a['planes_ok'] == b['planes_ok']
-    # C ran for the plain samples. With Savitzky-Golay rates it handed over (returned 0)
-    # while a history was short or irregular: after the start, the restart and the jitter a
-    # full window of uniform intervals (W = 61) is needed, the jitter adds its 30 samples.
-    # The low-pass has no history: it never hands over.
+    # C ran for the plain and the jittered samples. With Savitzky-Golay rates it handed over
+    # (returned 0) only while a history was not full: after the start and after the restart
+    # (W samples each). The low-pass has no history: it never hands over.
     assert sum(calls) > 0.8 * len(t), (sum(calls), len(t))
     if rates == 'lowpass1':
         assert calls.count(0) == 0
     else:
         w = fast.filters[0].window
-        assert 3 * (w - 3) < calls.count(0) <= 3 * (w + 3) + 30, calls.count(0)
+        assert 2 * (w - 3) < calls.count(0) <= 2 * (w + 3), calls.count(0)
 
 
 def test_c_step_result_is_not_aliased_to_the_state(run):
