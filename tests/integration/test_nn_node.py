@@ -48,6 +48,25 @@ def _spin_until(node, cond, timeout):
     return cond()
 
 
+def _tester(node, nn_name):
+    """Publisher of SuspensionMeasurement, and the estimates (sample index -> message) and
+    /diagnostics values of the nn_node named ``nn_name`` as they arrive, once it subscribed."""
+    pub = node.create_publisher(SuspensionMeasurement, '/his/suspension_measurement',
+                                qos.LOCKSTEP)
+    got, diag = {}, {}
+    node.create_subscription(ModeRatioEstimate, '/his/mode_ratio_nn',
+                             lambda m: got.__setitem__(m.sample_index, m), qos.LOCKSTEP_READER)
+
+    def on_diag(arr):
+        for st in arr.status:
+            if st.name == nn_name:
+                diag.update({kv.key: kv.value for kv in st.values})
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    assert _spin_until(node, lambda: pub.get_subscription_count() > 0, 20), \
+        'nn_node did not subscribe'
+    return pub, got, diag
+
+
 def _samples():
     """Deflections of the 7-DOF car on the eq 4.13 road (2 Hz), channels knocked out."""
     vehicle = load_vehicle('suv_table3_2')
@@ -67,20 +86,7 @@ def test_nn_node_with_invalid_channels(nn_process):
     rclpy.init()
     node = rclpy.create_node('nn_tester')
     try:
-        pub = node.create_publisher(SuspensionMeasurement, '/his/suspension_measurement',
-                                    qos.LOCKSTEP)
-        got, diag = {}, {}
-        node.create_subscription(ModeRatioEstimate, '/his/mode_ratio_nn',
-                                 lambda m: got.__setitem__(m.sample_index, m),
-                                 qos.LOCKSTEP_READER)
-
-        def on_diag(arr):
-            for st in arr.status:
-                if st.name == '/nn_test':
-                    diag.update({kv.key: kv.value for kv in st.values})
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert _spin_until(node, lambda: pub.get_subscription_count() > 0, 20), \
-            'nn_node did not subscribe'
+        pub, got, diag = _tester(node, '/nn_test')
         t0 = 1_000_000_000
         msgs = []
         for k in range(N):
@@ -142,20 +148,7 @@ def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
     rclpy.init()
     node = rclpy.create_node('nn_stale_tester')
     try:
-        pub = node.create_publisher(SuspensionMeasurement, '/his/suspension_measurement',
-                                    qos.LOCKSTEP)
-        got, diag = {}, {}
-        node.create_subscription(ModeRatioEstimate, '/his/mode_ratio_nn',
-                                 lambda m: got.__setitem__(m.sample_index, m),
-                                 qos.LOCKSTEP_READER)
-
-        def on_diag(arr):
-            for st in arr.status:
-                if st.name == '/nn_stale':
-                    diag.update({kv.key: kv.value for kv in st.values})
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert _spin_until(node, lambda: pub.get_subscription_count() > 0, 20), \
-            'nn_node did not subscribe'
+        pub, got, diag = _tester(node, '/nn_stale')
         now = time.time_ns()
         old = now - 10_000_000_000
         sent = []
