@@ -3,7 +3,10 @@
 Subscribes ``/his/suspension_measurement`` (his_msgs/SuspensionMeasurement; uses only
 ``deflection`` and ``deflection_valid``), publishes ``/his/mode_ratio_nn``
 (his_msgs/ModeRatioEstimate) once per received measurement, and in lock-step
-``/his/step_ack``. Inference is plain numpy on a versioned model file (docs/nn.md).
+``/his/step_ack``. With ``full_car`` it also publishes ``/his/mode_ratio_full_nn``
+(his_msgs/ModeRatioFullEstimate, all seven modes from the deflections and ``hub_accel``;
+his.nn.fullcar) for each measurement, before the StepAck. Inference runs on versioned model
+files (docs/nn.md), in C where a compiler exists (his.nn.infer_kernel), else numpy.
 Invalid or non-finite channels lower the confidence and are counted on /diagnostics; a
 plane without usable channels holds its last ratio, so the ratios are never NaN.
 Undecodable, out-of-order or (with ``max_age_s``) stale messages are dropped and counted;
@@ -21,8 +24,9 @@ from rclpy.node import Node
 
 from his.mem.modes import mode_index
 from his.nn.classifier import ModeRatioClassifier, StreamingEstimator
+from his.nn.fullcar import FullCarClassifier, FullCarStreamingEstimator
 from his.params import load_vehicle
-from his_msgs.msg import ModeRatioEstimate, StepAck, SuspensionMeasurement
+from his_msgs.msg import ModeRatioEstimate, ModeRatioFullEstimate, StepAck, SuspensionMeasurement
 from his_ros import qos
 
 CORNERS = ('FL', 'FR', 'RL', 'RR')
@@ -44,6 +48,10 @@ SPECS = (
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each sample (lock-step)'),
     Param('input_topic', '/his/suspension_measurement', str, 'SuspensionMeasurement topic'),
     Param('output_topic', '/his/mode_ratio_nn', str, 'ModeRatioEstimate topic'),
+    Param('full_car', False, bool, 'also estimate all seven mode ratios from the deflections '
+          'and the hub accelerations (his.nn.fullcar, beyond the thesis) on full_car_topic'),
+    Param('full_car_model', '', str, 'full-car model file (.npz); empty = the shipped default'),
+    Param('full_car_topic', '/his/mode_ratio_full_nn', str, 'ModeRatioFullEstimate topic'),
     executor_param(),
     *realtime_params(),
 )
@@ -69,6 +77,15 @@ class NnNode(Node):
             ModeRatioEstimate, p['output_topic'], qos.PROFILES[p['qos']],
             event_callbacks=qos.mismatch_callbacks(self, self.diag, p['output_topic'],
                                                    'publisher'))
+        self.full = self.full_pub = None
+        if p['full_car']:
+            self.full = FullCarStreamingEstimator(
+                FullCarClassifier(p['full_car_model'] or None, vehicle=vehicle))
+            self.full_pub = self.create_publisher(
+                ModeRatioFullEstimate, p['full_car_topic'], qos.PROFILES[p['qos']],
+                event_callbacks=qos.mismatch_callbacks(self, self.diag, p['full_car_topic'],
+                                                       'publisher'))
+            self.diag.set_value('full_car_model', p['full_car_model'] or 'shipped default')
         self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
                         if p['lockstep_ack'] else None)
         self.sub = qos.subscribe(
@@ -128,10 +145,32 @@ class NnNode(Node):
         self.pub.publish(out)
         self.diag.count('published')
         self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
+        if self.full is not None:
+            self._full_car(msg, ns)
         if self.ack_pub is not None:
             self.ack_pub.publish(StepAck(header=msg.header,
                                          node_name=self.get_fully_qualified_name(),
                                          sample_index=msg.sample_index))
+
+    def _full_car(self, msg, ns):
+        """The seven-mode estimate of the same sample (his.nn.fullcar), published."""
+        t0 = time.perf_counter()
+        r = self.full.step((ns - self.t0_ns) * 1e-9, msg.deflection, msg.hub_accel,
+                           msg.deflection_valid, msg.hub_accel_valid)
+        if r['held']:
+            self.diag.count('full_car_held', warn=(
+                f'sample {msg.sample_index}: full-car estimate held (needs all 4 deflections '
+                f'and all 4 hub accelerations valid and finite)'))
+        out = ModeRatioFullEstimate(header=msg.header, source_id=msg.source_id,
+                                    sample_index=msg.sample_index)
+        out.ratio[:] = r['ratios']
+        out.feature_ratio[:] = r['feature_ratios']
+        out.total_energy = r['energy']
+        out.dominant_mode = int(r['ratios'].argmax())
+        out.confidence = r['confidence']
+        out.held = r['held']
+        self.diag.record_latency(time.perf_counter() - t0, 'full_car')
+        self.full_pub.publish(out)
 
     def _fill(self, msg, r):
         out = self.out

@@ -176,3 +176,63 @@ def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
         rclpy.try_shutdown()
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=10) == 0
+
+
+def test_nn_node_full_car_output(in_domain):
+    """full_car: all seven ratios from deflections and hub accelerations on their own topic,
+    equal to the offline FullCarStreamingEstimator on the same samples; an invalid hub
+    accelerometer holds the estimate (confidence 0, counted), never NaN ratios."""
+    from his.nn.fullcar import FullCarClassifier, FullCarStreamingEstimator
+
+    from his_msgs.msg import ModeRatioFullEstimate
+    vehicle = load_vehicle('suv_table3_2')
+    model = build_model(vehicle)
+    run = simulate(model, SineRoad(np.array([0.01, -0.015, 0.005, -0.01]), 1.7),
+                   (N - 1) * 1e-3, 1e-3)
+    s = model.corner_deflection(run['X'][:, :model.n])
+    acc = run['X_dot'][:, model.n + model.n_body:]
+    hub_ok = np.ones((N, 4), bool)
+    hub_ok[250:260, 1] = False                        # FR hub accelerometer out
+    proc = subprocess.Popen(['nn_node', '--ros-args', '-r', '__node:=nn_full',
+                             '-p', 'full_car:=true'], env=in_domain,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rclpy.init()
+    node = rclpy.create_node('nn_full_tester')
+    try:
+        pub, got, diag = _tester(node, '/nn_full')
+        full = {}
+        node.create_subscription(ModeRatioFullEstimate, '/his/mode_ratio_full_nn',
+                                 lambda m: full.__setitem__(m.sample_index, m),
+                                 qos.LOCKSTEP_READER)
+        t0 = 2_000_000_000
+        for k in range(N):
+            m = SuspensionMeasurement()
+            m.header.stamp = ns_to_stamp(t0 + k * 1_000_000)
+            m.sample_index = k
+            m.deflection = s[k].tolist()
+            m.deflection_valid = [True] * 4
+            m.hub_accel = acc[k].tolist()
+            m.hub_accel_valid = hub_ok[k].tolist()
+            pub.publish(m)
+            if k % 50 == 0:
+                rclpy.spin_once(node, timeout_sec=0.0)
+        assert _spin_until(node, lambda: len(full) == N and len(got) == N, 30), \
+            (len(full), len(got))
+        est = FullCarStreamingEstimator(FullCarClassifier(vehicle=vehicle))
+        ones = np.ones(4, bool)
+        for k in range(N):
+            ref = est.step(k * 1e-3, s[k], acc[k], ones, hub_ok[k])
+            out = full[k]
+            assert math.isfinite(sum(out.ratio)) and sum(out.ratio) == pytest.approx(1.0)
+            np.testing.assert_allclose(out.ratio, ref['ratios'], atol=1e-12)
+            assert out.confidence == pytest.approx(ref['confidence'], abs=1e-12)
+            assert out.held == ref['held'] == (not hub_ok[k].all())
+            assert out.dominant_mode == int(np.argmax(ref['ratios']))
+        assert all(full[k].confidence == 0.0 for k in range(250, 260))
+        assert _spin_until(node, lambda: diag.get('full_car_held') == '10', 10), diag
+        assert proc.poll() is None, 'nn_node died'
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=10) == 0

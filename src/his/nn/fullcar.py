@@ -324,6 +324,84 @@ class FullCarClassifier:
         return self.ratios_of(self.zeta(deflection, hub_accel, dt))
 
 
+class FullCarStreamingEstimator:
+    """Sample-by-sample form of :class:`FullCarClassifier` (the nn_node's full-car output).
+
+    Each sample steps the causal Savitzky-Golay rate estimator of the deflections and the
+    hub-velocity integrator, then applies the quadratic forms and the network to
+    ``zeta = [s, s_dot, a_u, v_u]``; on a uniformly sampled record it equals the batch
+    :meth:`FullCarClassifier.estimate` (tested). Stamps may be jittered: the rate fit uses
+    them (:class:`his.nn.features.SavGolRate`), the integrator the actual interval.
+
+    The reconstruction needs all eight channels. A sample with any deflection or hub
+    acceleration invalid or non-finite holds the last ratios (1/7 each before any), gets
+    confidence 0, and restarts both filters: the next estimate starts from the backward
+    difference and from a wheel velocity of 0, like the first one.
+
+    Confidence in [0, 1]: ``1 - 0.5 sum_i |r_i - f_i|``, the agreement between the network's
+    ratios r and the MEM ratios f of the reconstructed state alone (the network only
+    corrects the filters' dynamics, so a large difference means inputs unlike the training
+    data), times 0 until the rate window is full. The integrator starts at rest, so after a
+    start or restart in motion the wheel velocities are off by the initial velocity, which
+    decays with ``hub_tau_s`` (3 s) - not visible in the confidence.
+    """
+
+    def __init__(self, clf):
+        self.clf = clf
+        self.rates = make_rate_filter(clf.meta['rate_filter'], 4)
+        self.hub = HubVelocity(clf.meta['hub_tau_s'], 4)
+        self.window = getattr(self.rates, 'window', 1)
+        self.ratios = np.full(7, 1.0 / 7.0)
+        self.t_prev = None
+        self.n_run = 0                  # samples since the last (re)start
+
+    def _restart(self):
+        self.rates.reset()
+        self.hub.reset()
+        self.t_prev = None
+        self.n_run = 0
+
+    def step(self, t, deflection, hub_accel, deflection_valid, hub_accel_valid):
+        """One sample: time t (s), deflections (4,) (m), hub accelerations (4,) (m/s^2, + up)
+        and their validity flags (4,) each.
+
+        Returns
+        -------
+        dict with ``ratios`` (7,) (-, MODES order, sums to 1), ``feature_ratios`` (7,) (MEM
+        of the reconstructed state alone), ``energy`` (J, total of the reconstructed state),
+        ``confidence`` in [0, 1], ``held`` (bool: the ratios are the last good ones).
+        """
+        s = np.asarray(deflection, dtype=float)
+        a = np.asarray(hub_accel, dtype=float)
+        if s.shape != (4,) or a.shape != (4,):
+            raise DimensionError(f'deflection and hub_accel must have shape (4,), got '
+                                 f'{s.shape} and {a.shape}')
+        ok = (bool(np.all(deflection_valid)) and bool(np.all(hub_accel_valid))
+              and bool(np.isfinite(s).all()) and bool(np.isfinite(a).all()))
+        if not ok:
+            self._restart()
+            return {'ratios': self.ratios.copy(), 'feature_ratios': np.full(7, np.nan),
+                    'energy': 0.0, 'confidence': 0.0, 'held': True}
+        dt = 0.0 if self.t_prev is None else t - self.t_prev
+        if self.t_prev is not None and not dt > 0:
+            self._restart()                # stamps not increasing: start again here
+            dt = 0.0
+        self.t_prev = t
+        sd = self.rates.step(s, dt)
+        vu = self.hub.step(a, dt)
+        self.n_run += 1
+        zeta = np.concatenate([s, sd, a, vu])[None, :]
+        x = fullcar_inputs(zeta, self.clf.A, self.clf.B)
+        self.ratios = predict(self.clf.net, x)[0]
+        feat = x[0, :7]
+        pot, kin = fullcar_energies(zeta, self.clf.A, self.clf.B)
+        conf = 0.0
+        if self.n_run >= self.window and feat.sum() > 0:
+            conf = min(max(1.0 - 0.5 * float(np.abs(self.ratios - feat).sum()), 0.0), 1.0)
+        return {'ratios': self.ratios.copy(), 'feature_ratios': feat.copy(),
+                'energy': float((pot + kin).sum()), 'confidence': conf, 'held': False}
+
+
 def accuracy_fullcar(vehicle, path=None, seed=20_000, n_samples=4000, segments=192):
     """Section 4.8 protocol per mode ratio on fresh data.
 

@@ -154,3 +154,56 @@ def test_shipped_model_follows_the_mem_on_the_10dof_ground_excitation(suv):
     assert res['samples'] > 3000
     assert res['dominant_agreement'] >= 0.98
     assert res['rms_ratio_difference'] < 0.01
+
+
+@pytest.fixture(scope='module')
+def run7(suv):
+    """A 7-DOF run from rest (zero road at t = 0, no tyre damping: a_u(0) = 0 exactly, so the
+    batch integrator's 'at rest before the record' and the streaming one's 'from the first
+    sample' coincide): deflections and hub accelerations."""
+    from his.models import build_model
+    from his.road.profiles import SineRoad
+    from his.sim.plant import simulate
+    m = build_model(suv)
+    out = simulate(m, SineRoad(np.array([0.01, -0.015, 0.005, -0.01]), 1.7), 1.5, 1e-3)
+    return (out['t'], m.corner_deflection(out['X'][:, :m.n]),
+            out['X_dot'][:, m.n + m.n_body:])
+
+
+def test_streaming_equals_batch(suv, run7):
+    t, s, a = run7
+    clf = F.FullCarClassifier(vehicle=suv)
+    batch = clf.estimate(s, a, 1e-3)
+    est = F.FullCarStreamingEstimator(clf)
+    ones = np.ones(4, bool)
+    out = [est.step(tk, sk, ak, ones, ones) for tk, sk, ak in zip(t, s, a, strict=True)]
+    got = np.array([r['ratios'] for r in out])
+    np.testing.assert_allclose(got, batch, atol=1e-9)
+    feat = F.feature_ratios(clf.zeta(s, a, 1e-3), clf.A, clf.B)
+    np.testing.assert_allclose(np.array([r['feature_ratios'] for r in out])[1:], feat[1:],
+                               atol=1e-9)
+    assert np.allclose(got.sum(axis=1), 1.0) and (got >= 0).all()
+    conf = np.array([r['confidence'] for r in out])
+    assert (conf[:est.window - 1] == 0).all()                  # rate window not yet full
+    assert 0.9 < np.median(conf[200:]) <= 1.0                  # network agrees with the MEM
+
+
+def test_streaming_holds_on_an_invalid_channel_and_restarts(suv, run7):
+    t, s, a = run7
+    est = F.FullCarStreamingEstimator(F.FullCarClassifier(vehicle=suv))
+    ones = np.ones(4, bool)
+    for k in range(600):
+        last = est.step(t[k], s[k], a[k], ones, ones)
+    bad = ones.copy()
+    bad[2] = False
+    held = est.step(t[600], s[600], a[600], ones, bad)           # RL hub accelerometer out
+    assert held['held'] and held['confidence'] == 0.0
+    np.testing.assert_array_equal(held['ratios'], last['ratios'])
+    nan = s[601].copy()
+    nan[0] = np.nan                                              # flagged valid but NaN
+    assert est.step(t[601], nan, a[601], ones, ones)['held']
+    back = [est.step(t[k], s[k], a[k], ones, ones) for k in range(602, 700)]
+    assert not back[0]['held'] and back[0]['confidence'] == 0.0   # restarted filters
+    assert back[-1]['confidence'] > 0 and np.isfinite(back[-1]['ratios']).all()
+    with pytest.raises(F.DimensionError):
+        est.step(t[700], s[700][:3], a[700], ones, ones)
