@@ -5,6 +5,7 @@ StreamingEstimator on the same samples, with finite ratios summing to 1, lower c
 while channels are missing, and the bad channels counted on /diagnostics.
 """
 
+import contextlib
 import math
 import signal
 import subprocess
@@ -65,6 +66,30 @@ def _tester(node, nn_name):
     assert _spin_until(node, lambda: pub.get_subscription_count() > 0, 20), \
         'nn_node did not subscribe'
     return pub, got, diag
+
+
+@contextlib.contextmanager
+def _nn_session(in_domain, name, params):
+    """An nn_node process named ``name`` with ``-p`` params, and a tester node (see
+    :func:`_tester`); on exit the node must stop cleanly on SIGINT (exit 0)."""
+    args = [a for p in params for a in ('-p', p)]
+    proc = subprocess.Popen(['nn_node', '--ros-args', '-r', f'__node:={name}', *args],
+                            env=in_domain, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    rclpy.init()
+    node = rclpy.create_node(f'{name}_tester')
+    try:
+        yield (node, *_tester(node, f'/{name}'), proc)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.send_signal(signal.SIGINT)
+        try:
+            code = proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise
+    assert code == 0, proc.stdout.read()[-3000:]
 
 
 def _samples():
@@ -142,13 +167,8 @@ def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
     """max_age_s against the node clock (wall time here, no sim time): a measurement stamped
     10 s ago is dropped and counted, never estimated; a jump of the sample index is counted
     as a gap and the estimate goes on."""
-    proc = subprocess.Popen(['nn_node', '--ros-args', '-r', '__node:=nn_stale',
-                             '-p', 'max_age_s:=0.5'], env=in_domain,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    rclpy.init()
-    node = rclpy.create_node('nn_stale_tester')
-    try:
-        pub, got, diag = _tester(node, '/nn_stale')
+    with _nn_session(in_domain, 'nn_stale', ['max_age_s:=0.5']) as (node, pub, got, diag,
+                                                                     proc):
         now = time.time_ns()
         old = now - 10_000_000_000
         sent = []
@@ -171,11 +191,6 @@ def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
         for m in got.values():
             assert math.isfinite(m.bounce + m.pitch + m.roll)
         assert proc.poll() is None, 'nn_node died'
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=10) == 0
 
 
 def test_nn_node_full_car_output(in_domain):
@@ -183,7 +198,6 @@ def test_nn_node_full_car_output(in_domain):
     equal to the offline FullCarStreamingEstimator on the same samples; an invalid hub
     accelerometer holds the estimate (confidence 0, counted), never NaN ratios."""
     from his.nn.fullcar import FullCarClassifier, FullCarStreamingEstimator
-
     from his_msgs.msg import ModeRatioFullEstimate
     vehicle = load_vehicle('suv_table3_2')
     model = build_model(vehicle)
@@ -193,13 +207,7 @@ def test_nn_node_full_car_output(in_domain):
     acc = run['X_dot'][:, model.n + model.n_body:]
     hub_ok = np.ones((N, 4), bool)
     hub_ok[250:260, 1] = False                        # FR hub accelerometer out
-    proc = subprocess.Popen(['nn_node', '--ros-args', '-r', '__node:=nn_full',
-                             '-p', 'full_car:=true'], env=in_domain,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    rclpy.init()
-    node = rclpy.create_node('nn_full_tester')
-    try:
-        pub, got, diag = _tester(node, '/nn_full')
+    with _nn_session(in_domain, 'nn_full', ['full_car:=true']) as (node, pub, got, diag, proc):
         full = {}
         node.create_subscription(ModeRatioFullEstimate, '/his/mode_ratio_full_nn',
                                  lambda m: full.__setitem__(m.sample_index, m),
@@ -231,8 +239,3 @@ def test_nn_node_full_car_output(in_domain):
         assert all(full[k].confidence == 0.0 for k in range(250, 260))
         assert _spin_until(node, lambda: diag.get('full_car_held') == '10', 10), diag
         assert proc.poll() is None, 'nn_node died'
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=10) == 0
