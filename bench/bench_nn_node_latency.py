@@ -64,7 +64,9 @@ TARGET_P99_US = 300.0
 WORK_KEY = {'mem': 'compute', 'nn': 'inference'}
 
 
-def deflection_run(n):
+def deflection_run(n, hub=False):
+    """Deflections (n, 4) (m) of a 7-DOF run on the eq 4.13 road; with ``hub`` also the
+    hub accelerations (n, 4) (m/s^2)."""
     from his.models import build_model
     from his.params import load_vehicle
     from his.road.profiles import SineRoad
@@ -72,7 +74,8 @@ def deflection_run(n):
     model = build_model(load_vehicle('suv_table3_2'))
     run = simulate(model, SineRoad(np.array([0.01, -0.02, 0.01, -0.02]), 2.0),
                    (n - 1) * 1e-3, 1e-3)
-    return model.corner_deflection(run['X'][:, :7])
+    s = model.corner_deflection(run['X'][:, :model.n])
+    return (s, run['X_dot'][:, model.n + model.n_body:]) if hub else s
 
 
 def offline(n, pace_s=0.0):
@@ -123,7 +126,8 @@ def run_phase(kind, a, env, logdir, children):
     else:
         in_topic, in_type = '/his/suspension_measurement', SuspensionMeasurement
         out_topic, out_type = '/his/mode_ratio_nn', ModeRatioEstimate
-        cmd = ['nn_node', '--ros-args', '-r', '__node:=nn']
+        cmd = ['nn_node', '--ros-args', '-r', '__node:=nn',
+               '-p', f'full_car:={"true" if a.full_car else "false"}']
     cmd += ['-p', f'qos:={a.qos}', '-p', f'executor:={a.executor}',
             '-p', f'sched_priority:={a.sched_priority}',
             '-p', f'cpu_dma_latency_us:={a.cpu_dma_latency}',
@@ -169,7 +173,7 @@ def run_phase(kind, a, env, logdir, children):
         if kind == 'mem':
             q, qd, zg = make_states(1000, a.seed)
         else:
-            s = deflection_run(1000)
+            s, acc = deflection_run(1000, hub=True)
         msg = in_type()
         stamp0, period_ns = time.time_ns(), int(1e9 / a.rate)
         t0 = time.perf_counter_ns() + 10_000_000
@@ -183,6 +187,8 @@ def run_phase(kind, a, env, logdir, children):
             else:
                 msg.deflection = s[k]
                 msg.deflection_valid = [True] * 4
+                msg.hub_accel = acc[k]
+                msg.hub_accel_valid = [True] * 4
             wait = t0 + i * period_ns - time.perf_counter_ns()
             if wait > 0:
                 time.sleep(wait * 1e-9)
@@ -254,6 +260,10 @@ def main(argv=None):
     ap.add_argument('--cpu-dma-latency', type=int, default=0,
                     help='cpu_dma_latency_us of both nodes (PM QoS: idle CPUs poll instead '
                     'of sleeping, as config/closed_loop_realtime.yaml); -1 = no request')
+    ap.add_argument('--full-car', action='store_true',
+                    help='nn_node also runs the seven-mode full-car estimate (full_car: '
+                    'true); its own time is full_car_p99_us in the counters, the target '
+                    'figure stays the plane inference')
     ap.add_argument('--stamps', choices=('nominal', 'receipt'), default='nominal',
                     help="measurement stamps: 'nominal' (start + i / rate) or 'receipt' (the "
                     "wall clock at publication, jittered, as a rig bridge stamps what it "
