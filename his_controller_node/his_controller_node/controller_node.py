@@ -188,21 +188,19 @@ class ControllerNode(Node):
         self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
                         if p['lockstep_ack'] else None)
         qos.subscribe(self, VehicleState, p['state_topic'], self.on_raw_state, reader_qos,
-                                 raw=True, event_callbacks=cb(p['state_topic'], 'subscription'))
+                      raw=True, event_callbacks=cb(p['state_topic'], 'subscription'))
         self.use_supervisor = self.active_his or p['use_supervisor']
         self.configs = History()
         if self.use_supervisor:
-            qos.subscribe(self, CircuitConfig, p['config_topic'], self.on_config,
-                                     reader_qos, event_callbacks=cb(p['config_topic'],
-                                                                    'subscription'))
+            qos.subscribe(self, CircuitConfig, p['config_topic'], self.on_config, reader_qos,
+                          event_callbacks=cb(p['config_topic'], 'subscription'))
         self.etas = History()
         self.nn = p['eta_source'] == 'nn'
         if not self.active_his:
             topic = p['mode_topic'] or ('/his/mode_ratio_estimate' if self.nn
                                         else '/his/mode_energy')
             qos.subscribe(self, ModeRatioEstimate if self.nn else ModeEnergy, topic,
-                                     self.on_mode, reader_qos,
-                                     event_callbacks=cb(topic, 'subscription'))
+                          self.on_mode, reader_qos, event_callbacks=cb(topic, 'subscription'))
         self.pending = deque()
         self.cmd, self.status = ServoCommand(), ControllerStatus()
         self.u_prev = np.zeros(self.gains.n_inputs)
@@ -296,12 +294,12 @@ class ControllerNode(Node):
                 and np.isfinite(zgd).all()):
             return self._publish(msg, None, False, 'none', 'non-finite state sample', t0)
         dp = dp_dot = 0.0
-        if self.pcu is not None:
-            ns = stamp_ns(msg.header.stamp)    # step from integer ns: epoch float seconds
+        ns = stamp_ns(msg.header.stamp)        # step from integer ns: epoch float seconds
+        if self.pcu is not None:               # would jitter dt by ~0.24 us
             self.pcu.advance(0.0 if self.t_prev is None else (ns - self.t_prev) * 1e-9,
-                             self.u_prev[0])      # would jitter dt by ~0.24 us
+                             self.u_prev[0])
             dp, dp_dot = self.pcu.states(self.u_prev[0])
-        self.t_prev = stamp_ns(msg.header.stamp)
+        self.t_prev = ns
         x = full_state(q, qd, zg, zgd, dp, dp_dot)[self.index]
         scale, eta, name, why = 1.0, np.zeros(len(CONTROL_MODES)), 'none', ''
         config = None

@@ -152,15 +152,15 @@ class SupervisorNode(Node):
         mode_topic = p['mode_topic'] or ('/his/mode_ratio_estimate' if nn else
                                          '/his/mode_energy')
         qos.subscribe(self, ModeRatioEstimate if nn else ModeEnergy, mode_topic,
-                                 self.on_nn if nn else self.on_mem, reader_qos,
-                                 event_callbacks=cb(mode_topic, 'subscription'))
+                      self.on_nn if nn else self.on_mem, reader_qos,
+                      event_callbacks=cb(mode_topic, 'subscription'))
         self.create_subscription(ControllerStatus, p['status_topic'], self.on_status,
                                  STATUS_QOS, event_callbacks=cb(p['status_topic'],
                                                                 'subscription'))
         if p['pressure_topic']:
             qos.subscribe(self, SuspensionMeasurement, p['pressure_topic'],
-                                     self.on_measurement, reader_qos,
-                                     event_callbacks=cb(p['pressure_topic'], 'subscription'))
+                          self.on_measurement, reader_qos,
+                          event_callbacks=cb(p['pressure_topic'], 'subscription'))
         if p['update_on'] == 'timer':
             self.create_timer(1.0 / p['rate_hz'], self._on_timer)
         if p['watchdog_s'] > 0:

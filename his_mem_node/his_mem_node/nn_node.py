@@ -78,6 +78,7 @@ class NnNode(Node):
             event_callbacks=qos.mismatch_callbacks(self, self.diag, p['output_topic'],
                                                    'publisher'))
         self.full = self.full_pub = None
+        self.full_out = ModeRatioFullEstimate()
         if p['full_car']:
             self.full = FullCarStreamingEstimator(
                 FullCarClassifier(p['full_car_model'] or None, vehicle=vehicle))
@@ -127,7 +128,8 @@ class NnNode(Node):
         # time from the first stamp: epoch seconds in a float64 carry only ~0.24 us, which
         # would make 1 kHz stamps look jittered (5e-4 of dt) to the Savitzky-Golay rates.
         # deflection is a float64 (4,) array, deflection_valid a list of 4 bools (rosidl)
-        r = self.est.step((ns - self.t0_ns) * 1e-9, msg.deflection, msg.deflection_valid)
+        t = (ns - self.t0_ns) * 1e-9
+        r = self.est.step(t, msg.deflection, msg.deflection_valid)
         if not r['all_used']:
             bad = ~r['used']
             names = ','.join(c for c, b in zip(CORNERS, bad, strict=True) if b)
@@ -146,23 +148,24 @@ class NnNode(Node):
         self.diag.count('published')
         self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
         if self.full is not None:
-            self._full_car(msg, ns)
+            self._full_car(msg, t)
         if self.ack_pub is not None:
             self.ack_pub.publish(StepAck(header=msg.header,
                                          node_name=self.get_fully_qualified_name(),
                                          sample_index=msg.sample_index))
 
-    def _full_car(self, msg, ns):
-        """The seven-mode estimate of the same sample (his.nn.fullcar), published."""
+    def _full_car(self, msg, t):
+        """The seven-mode estimate of the same sample (his.nn.fullcar, time t in s from the
+        first stamp), published."""
         t0 = time.perf_counter()
-        r = self.full.step((ns - self.t0_ns) * 1e-9, msg.deflection, msg.hub_accel,
+        r = self.full.step(t, msg.deflection, msg.hub_accel,
                            msg.deflection_valid, msg.hub_accel_valid)
         if r['held']:
             self.diag.count('full_car_held', warn=(
                 f'sample {msg.sample_index}: full-car estimate held (needs all 4 deflections '
                 f'and all 4 hub accelerations valid and finite)'))
-        out = ModeRatioFullEstimate(header=msg.header, source_id=msg.source_id,
-                                    sample_index=msg.sample_index)
+        out = self.full_out
+        out.header, out.source_id, out.sample_index = msg.header, msg.source_id, msg.sample_index
         out.ratio[:] = r['ratios']
         out.feature_ratio[:] = r['feature_ratios']
         out.total_energy = r['energy']

@@ -12,6 +12,7 @@ import hashlib
 import os
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 
 
@@ -50,6 +51,28 @@ def compile_shared(name, source):
             tmp_so.write_bytes(out.read_bytes())
             os.replace(tmp_so, so)                   # atomic: parallel builders are safe
     return ctypes.CDLL(str(so))
+
+
+_LOADED = {}
+
+
+def load(name, source, declare, what, fallback):
+    """The library built from ``source``, its signatures set by ``declare(lib)``, once per
+    process; None when ``HIS_NO_C_KERNEL`` asks for the references or the build fails
+    (then a RuntimeWarning says "<what> C kernel unavailable (...); using <fallback>")."""
+    if name in _LOADED:
+        return _LOADED[name]
+    lib = None
+    if not disabled():
+        try:
+            lib = compile_shared(name, source)
+            declare(lib)
+        except (OSError, subprocess.SubprocessError) as exc:
+            warnings.warn(f'{what} C kernel unavailable ({exc}); using {fallback}',
+                          RuntimeWarning, stacklevel=3)
+            lib = None
+    _LOADED[name] = lib
+    return lib
 
 
 def ptr(arr):

@@ -20,12 +20,10 @@ the inputs at t_k (row 2k) and t_k + h/2 (row 2k + 1) for time-tabulated inputs.
 """
 
 import ctypes
-import subprocess
-import warnings
 
 import numpy as np
 
-from his.ckernel import compile_shared, disabled, ptr
+from his.ckernel import load, ptr
 from his.tyre.magic_formula import COEFFICIENTS
 
 N_U, N_AUX = 14, 30
@@ -257,27 +255,13 @@ def pack_params(car):
     return out
 
 
-_KERNEL = []
-
-
 def load_kernel():
     """The compiled kernel (a ctypes CDLL with ``deriv`` and ``run``), or None."""
-    if _KERNEL:
-        return _KERNEL[0]
-    lib = None
-    if not disabled():
-        try:
-            lib = _build()
-        except (OSError, subprocess.SubprocessError) as exc:
-            warnings.warn(f'10-DOF C kernel unavailable ({exc}); using the numpy reference, '
-                          f'about 100x slower', RuntimeWarning, stacklevel=2)
-            lib = None
-    _KERNEL.append(lib)
-    return lib
+    return load('car10dof', SOURCE, _declare, '10-DOF',
+                'the numpy reference, about 100x slower')
 
 
-def _build():
-    lib = compile_shared('car10dof', SOURCE)
+def _declare(lib):
     dp = ctypes.POINTER(ctypes.c_double)
     lib.deriv.argtypes = [dp, dp, dp, dp, dp]
     lib.deriv.restype = None
@@ -285,7 +269,6 @@ def _build():
     lib.run.restype = ctypes.c_int
     lib.eval_many.argtypes = [dp, ctypes.c_long, dp, dp, dp, dp]
     lib.eval_many.restype = None
-    return lib
 
 
 __all__ = ['load_kernel', 'pack_params', 'ptr']   # ptr: his.ckernel.ptr

@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from his.errors import DimensionError, ParameterError
-from his.nn import interpret
+from his.nn import infer_kernel, interpret
 from his.nn.features import inputs_from_sigmas, make_rate_filter
 from his.nn.modelfile import PLANES, load_model
 
@@ -163,7 +163,6 @@ class StreamingEstimator:
               for p in PLANES]
         self._ab = block_diag(*ab)                                          # (8k, 2k)
         # the same _infer in C when a compiler is available (his.nn.infer_kernel)
-        from his.nn import infer_kernel
         self._kernel = infer_kernel.make(self._ab, self._w1, self._b1, self._w2, self._b2, k)
         self.acc = np.zeros((2, 2))
         self._classes = interpret.RATIO_CLASSES
@@ -282,7 +281,6 @@ class StreamingEstimator:
         if fused is not None:                      # the lines below, and _infer, in C
             if not fused.owns:
                 fused.load()
-                self.have[:] = True                # (it always is once the filters run)
             if fused.run(s0, s1, s2, s3, dt):
                 self.t_prev = t
                 c = fused.res.copy()

@@ -186,7 +186,11 @@ def fullcar_energies(zeta, A, B):
 
 def fullcar_inputs(zeta, A, B):
     """Network inputs (N, 14): ``[e_i / E, (e_k,i - e_p,i) / E]``; zeros where E = 0."""
-    pot, kin = fullcar_energies(zeta, A, B)
+    return _inputs_of(*fullcar_energies(zeta, A, B))
+
+
+def _inputs_of(pot, kin):
+    """:func:`fullcar_inputs` from the potential and kinetic mode energies (N, 7) each."""
     tot = (pot + kin).sum(axis=1, keepdims=True)
     inv = np.where(tot > 0, 1.0 / np.where(tot > 0, tot, 1.0), 0.0)
     return np.hstack([(pot + kin) * inv, (kin - pot) * inv])
@@ -391,10 +395,10 @@ class FullCarStreamingEstimator:
         vu = self.hub.step(a, dt)
         self.n_run += 1
         zeta = np.concatenate([s, sd, a, vu])[None, :]
-        x = fullcar_inputs(zeta, self.clf.A, self.clf.B)
+        pot, kin = fullcar_energies(zeta, self.clf.A, self.clf.B)
+        x = _inputs_of(pot, kin)
         self.ratios = predict(self.clf.net, x)[0]
         feat = x[0, :7]
-        pot, kin = fullcar_energies(zeta, self.clf.A, self.clf.B)
         conf = 0.0
         if self.n_run >= self.window and feat.sum() > 0:
             conf = min(max(1.0 - 0.5 * float(np.abs(self.ratios - feat).sum()), 0.0), 1.0)

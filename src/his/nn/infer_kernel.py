@@ -32,12 +32,12 @@ instead of about forty is the point (docs/nn.md "Latency").
 """
 
 import ctypes
-import subprocess
-import warnings
 
 import numpy as np
 
-from his.ckernel import compile_shared, disabled, ptr
+from his.ckernel import load, ptr
+from his.nn.features import SavGolRate
+from his.nn.interpret import R_FLOOR
 
 SOURCE = r"""
 #include <math.h>
@@ -277,28 +277,20 @@ int step2(Est *e, double s0, double s1, double s2, double s3, double dt)
 
 MAX_HIDDEN = 512        # h[512] in the C source: both planes' hidden units together
 MAX_ORDER = 7           # MAX_ORDER in the C source: Savitzky-Golay degree of step2's fit
-_LIB = []
 
 
 def load_library():
-    """The compiled kernel (ctypes CDLL with ``infer2``), or None (numpy reference)."""
-    if _LIB:
-        return _LIB[0]
-    lib = None
-    if not disabled():
-        try:
-            lib = compile_shared('nn_infer', SOURCE)
-            dp = ctypes.POINTER(ctypes.c_double)
-            lib.infer2.argtypes = [dp, ctypes.c_int, dp, dp, dp, ctypes.c_int, dp, dp, dp]
-            lib.infer2.restype = None
-            lib.step2.argtypes = [ctypes.c_void_p] + [ctypes.c_double] * 5
-            lib.step2.restype = ctypes.c_int
-        except (OSError, subprocess.SubprocessError) as exc:
-            warnings.warn(f'NN C kernel unavailable ({exc}); using the numpy reference',
-                          RuntimeWarning, stacklevel=2)
-            lib = None
-    _LIB.append(lib)
-    return lib
+    """The compiled kernel (ctypes CDLL with ``infer2`` and ``step2``), or None (numpy
+    reference)."""
+    return load('nn_infer', SOURCE, _declare, 'NN', 'the numpy reference')
+
+
+def _declare(lib):
+    dp = ctypes.POINTER(ctypes.c_double)
+    lib.infer2.argtypes = [dp, ctypes.c_int, dp, dp, dp, ctypes.c_int, dp, dp, dp]
+    lib.infer2.restype = None
+    lib.step2.argtypes = [ctypes.c_void_p] + [ctypes.c_double] * 5
+    lib.step2.restype = ctypes.c_int
 
 
 class InferKernel:
@@ -378,7 +370,7 @@ class FusedStep:
             kind=1 if sg else 0, W=f0.window if sg else 0, order=f0.order if sg else 0,
             k=est._k, nh=w1.shape[0],
             method=METHODS[est.clf.method], combination=COMBINATIONS[est.clf.combination],
-            has_acc=int(est.second), tau=est.tau, rfloor=float(_r_floor()),
+            has_acc=int(est.second), tau=est.tau, rfloor=float(R_FLOOR),
             st=ptr(self.st), buf0=ptr(bufs[0]), tb0=ptr(bufs[1]), buf1=ptr(bufs[2]),
             tb1=ptr(bufs[3]), wr=ptr(wr), wa=ptr(wa), prev=ptr(est.prev), rate=ptr(est.rate),
             acc=ptr(est.acc), ab=ptr(ab), w1=ptr(w1), b1=ptr(b1), w2=ptr(w2), b2=ptr(b2),
@@ -394,6 +386,7 @@ class FusedStep:
         if self.sg:
             self.st[:] = [v for f in self.est.filters for v in
                           (f._head, f._t_last, f._dt_last, f._uniform, f._m)]
+        self.est.have[:] = True            # (it always is once the filters run)
         self.owns = True
 
     def unload(self):
@@ -407,11 +400,6 @@ class FusedStep:
         self.owns = False
 
 
-def _r_floor():
-    from his.nn.interpret import R_FLOOR
-    return R_FLOOR
-
-
 def make_fused(est):
     """A :class:`FusedStep` for estimator ``est``, or None (no library, no inference kernel,
     a rate filter or interpretation outside ``step2``): then the Python fast path runs."""
@@ -421,7 +409,6 @@ def make_fused(est):
             est.clf.combination not in COMBINATIONS:
         return None
     if not est.lowpass:
-        from his.nn.features import SavGolRate
         if not all(isinstance(f, SavGolRate) and f.n == 2 and f.order <= MAX_ORDER
                    for f in est.filters) or (est.second and not est.filters[0].with_accel):
             return None
