@@ -13,13 +13,11 @@ makes the ROS run deterministic, so the recorded states and commands must equal 
 floating-point noise (same operations in the same order: 1e-12 m, 1e-6 Pa on ~1e5 Pa).
 """
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from rosbags.highlevel import AnyReader
-from stackutil import REPO, launch_and_read, run_his
+from stackutil import REPO, launch_and_read, read_bag, run_his
 
 DURATION_S = 1.5
 STACK = REPO / 'stacks' / 'closed_loop.yaml'
@@ -118,10 +116,7 @@ def test_demo_stack_with_passive_his_and_nn_equals_the_offline_loop(ros_env, tmp
                     '--set', f'plant.duration_s={duration}', '--set', f'recorder.bag_path={bag}'],
                    ros_env, timeout=300)
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
-    out = {}
-    with AnyReader([Path(bag)]) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    out = read_bag(bag)
     cfg = yaml.safe_load((REPO / 'config' / 'closed_loop_demo.yaml').read_text())
     assert cfg['plant']['ros__parameters']['suspension'] == 'passive_his'
     ref = closed_loop(cfg, duration=duration)

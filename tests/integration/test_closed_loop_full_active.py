@@ -14,13 +14,11 @@ closed_loop` (same core pieces, same order), so the recorded states and forces m
 it to floating-point noise (1e-12 m; 1e-9 N on ~400 N).
 """
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from rosbags.highlevel import AnyReader
-from stackutil import REPO, launch_and_read, run_his
+from stackutil import REPO, launch_and_read, read_bag, run_his
 
 DURATION_S = 1.5
 STACK = REPO / 'stacks' / 'closed_loop_full_active.yaml'
@@ -127,10 +125,7 @@ def test_full_active_with_the_supervisor_scale_equals_the_offline_loop(ros_env, 
                     '--set', f'recorder.bag_path={bag}',
                     '--set', 'controller.use_supervisor=true'], ros_env, timeout=300)
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
-    out = {}
-    with AnyReader([Path(bag)]) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    out = read_bag(bag)
     cfg = {k: {'ros__parameters': dict(v['ros__parameters'])} for k, v in cfg.items()}
     cfg['controller']['ros__parameters']['use_supervisor'] = True
     ref = closed_loop(cfg, duration=duration)

@@ -8,6 +8,7 @@
   no command and is counted as ``dropped_late`` on /diagnostics; fresh states get one.
 """
 
+import contextlib
 import subprocess
 import time
 
@@ -44,6 +45,21 @@ def _wait_matched(node, pub, n, timeout=30.0):
     assert pub.get_subscription_count() >= n, 'node under test did not subscribe'
 
 
+@contextlib.contextmanager
+def _tester(proc, name):
+    """A test node named ``name`` beside the node process ``proc``; on exit the process is
+    stopped (SIGINT) and must have exited 0 without a traceback."""
+    rclpy.init()
+    node = rclpy.create_node(name)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        code, log = _stop(proc)
+    assert code == 0 and 'Traceback' not in log, log[-2000:]
+
+
 def test_supervisor_publishes_on_change_and_keepalive(in_domain):
     sup = _start(['valve_supervisor_node', '--ros-args', '-p', 'update_on:=mode_energy',
                   '-p', 'publish:=on_change', '-p', f'keepalive_s:={KEEPALIVE_S}',
@@ -51,10 +67,8 @@ def test_supervisor_publishes_on_change_and_keepalive(in_domain):
                   '-p', 'switch_time_s:=0.04', '-p', 'ramp_up_s:=0.05',
                   '-p', 'input_timeout_s:=5.0', '-p', 'watchdog_s:=0.0',
                   '-p', "required_heartbeats:=['']"], in_domain)
-    rclpy.init()
-    node = rclpy.create_node('supervisor_on_change_tester')
     configs, events = [], []
-    try:
+    with _tester(sup, 'supervisor_on_change_tester') as node:
         pub = node.create_publisher(ModeEnergy, '/his/mode_energy', qos.LOCKSTEP)
         node.create_subscription(CircuitConfig, '/his/circuit_config', configs.append,
                                  qos.LOCKSTEP_READER)
@@ -75,11 +89,6 @@ def test_supervisor_publishes_on_change_and_keepalive(in_domain):
             pub.publish(me)
             _spin(node, 0.002)
         _spin(node, 2.0)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        code, log = _stop(sup)
-    assert code == 0 and 'Traceback' not in log, log[-2000:]
     assert configs and configs[-1].config == CircuitConfig.ROLL
     assert configs[-1].phase == CircuitConfig.PHASE_ACTIVE
     # far fewer messages than updates, but every change and at least one per keepalive
@@ -117,8 +126,6 @@ def test_controller_drops_late_states(in_domain, tmp_path):
     _, gains_file = _gains(tmp_path, 'active_his')
     ctrl = _start(['hinf_controller_node', '--ros-args', '-p', f'gains_file:={gains_file}',
                    '-p', 'max_age_s:=0.2', '-p', 'config_timeout_s:=1.0'], in_domain)
-    rclpy.init()
-    node = rclpy.create_node('controller_max_age_tester')
     cmds, diag = {}, {}
 
     def on_diag(msg):
@@ -126,7 +133,7 @@ def test_controller_drops_late_states(in_domain, tmp_path):
             for kv in st.values:
                 if kv.key == 'dropped_late':
                     diag['dropped_late'] = int(kv.value)
-    try:
+    with _tester(ctrl, 'controller_max_age_tester') as node:
         pub = node.create_publisher(VehicleState, '/his/vehicle_state', qos.LOCKSTEP)
         node.create_subscription(ServoCommand, '/his/servo_command',
                                  lambda m: cmds.__setitem__(m.sample_index, m),
@@ -146,11 +153,6 @@ def test_controller_drops_late_states(in_domain, tmp_path):
         end = time.monotonic() + 10.0
         while time.monotonic() < end and not (len(cmds) >= 20 and diag.get('dropped_late')):
             _spin(node, 0.1)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        code, log = _stop(ctrl)
-    assert code == 0 and 'Traceback' not in log, log[-2000:]
     assert not any(k < 20 for k in cmds), sorted(cmds)
     assert sorted(cmds) == list(range(20, 40))
     assert diag.get('dropped_late') == 20, diag

@@ -6,13 +6,11 @@ the recorded VehicleState to 1e-9, and the recorded states must equal an offline
 the same plant (same RK4 code, deterministic lock-step).
 """
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from rosbags.highlevel import AnyReader
-from stackutil import REPO, run_his
+from stackutil import REPO, read_bag, run_his
 
 from his.mem import MotionModeEnergy
 from his.models import build_model
@@ -33,14 +31,6 @@ def demo_bag(ros_env, tmp_path_factory):
     return bag
 
 
-def _read(bag):
-    out = {}
-    with AnyReader([Path(bag)]) as reader:
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
-    return out
-
-
 def _config():
     return yaml.safe_load((REPO / 'config' / 'bump_demo_7dof.yaml').read_text())
 
@@ -50,7 +40,7 @@ def test_bag_is_complete_and_rosbag2_shaped(demo_bag):
     assert meta['version'] == 9
     assert meta['ros_distro'] == 'jazzy'
     assert meta['relative_file_paths'] == [f'{demo_bag.name}_0.mcap']
-    msgs = _read(demo_bag)
+    msgs = read_bag(demo_bag)
     n = int(round(DURATION_S / 0.001)) + 1
     states, energies = msgs['/his/vehicle_state'], msgs['/his/mode_energy']
     assert [m.sample_index for m in states] == list(range(n))
@@ -60,7 +50,7 @@ def test_bag_is_complete_and_rosbag2_shaped(demo_bag):
 
 
 def test_every_mode_energy_equals_the_offline_mem(demo_bag):
-    msgs = _read(demo_bag)
+    msgs = read_bag(demo_bag)
     cfg = _config()['mem']['ros__parameters']
     mem = MotionModeEnergy(build_model(load_vehicle(cfg['vehicle'])), alpha=cfg['alpha_J'],
                            beta=cfg['beta_J'])
@@ -81,7 +71,7 @@ def test_every_mode_energy_equals_the_offline_mem(demo_bag):
 
 
 def test_recorded_states_equal_an_offline_run_of_the_plant(demo_bag):
-    msgs = _read(demo_bag)
+    msgs = read_bag(demo_bag)
     cfg = _config()['plant']['ros__parameters']
     model = build_model(load_vehicle(cfg['vehicle']))
     road_cfg = dict(cfg['road'])

@@ -14,21 +14,9 @@ the exact energy-to-peak gain comes from the controllability Gramian.
 import numpy as np
 import pytest
 
-from his.models import build_model
-from his.params import load_vehicle
 from his.road.profiles import BumpRoad
 
 SLACK = 1e-3
-
-
-@pytest.fixture(scope='module')
-def vehicle():
-    return load_vehicle('suv_table3_2')
-
-
-@pytest.fixture(scope='module')
-def model(vehicle):
-    return build_model(vehicle)
 
 
 @pytest.fixture(scope='module')

@@ -20,16 +20,6 @@ AREA = ActiveHIS().area
 
 
 @pytest.fixture(scope='module')
-def vehicle():
-    return load_vehicle('suv_table3_2')
-
-
-@pytest.fixture(scope='module')
-def model(vehicle):
-    return build_model(vehicle)
-
-
-@pytest.fixture(scope='module')
 def fresh(vehicle):
     """A fresh active_his design (Clarabel), ~10 s."""
     return design_gains(vehicle, 'active_his')
