@@ -116,7 +116,9 @@ def test_rig_command_road_follows_set_points_and_drops_bad_ones(in_domain):
         while time.monotonic() < end:
             pub.publish(RigCommand(mode=RigCommand.MODE_ACTIVE, post_position=target,
                                    post_velocity=[0.0] * 4))
-            if seen and not sent_bad:
+            # once the plant's reader has matched this writer (volatile: a sample sent
+            # before the match is never delivered, and then no drop could be counted)
+            if seen and not sent_bad and pub.get_subscription_count() > 0:
                 pub.publish(bad)
                 sent_bad = True
             rclpy.spin_once(node, timeout_sec=0.05)
