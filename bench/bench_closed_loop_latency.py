@@ -52,9 +52,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from benchutil import BenchError, Child, cpu_s, percentiles
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_mem_node_latency import BenchError, Child, cpu_s  # noqa: E402
+from his.control.gains import shipped_gains_path
 
 HERE = Path(__file__).resolve().parent
 TARGET_P99_MS = 3.0
@@ -62,11 +62,8 @@ VIEW_P99_RISE = 0.10         # issue 19: the live view may raise the loop p99 by
 
 
 def percentiles_ms(ns):
-    if len(ns) == 0:
-        return dict.fromkeys(('p50', 'p99', 'max', 'mean'), float('nan'))
-    ms = np.asarray(ns) / 1e6
-    return {'p50': float(np.percentile(ms, 50)), 'p99': float(np.percentile(ms, 99)),
-            'max': float(np.max(ms)), 'mean': float(np.mean(ms))}
+    """p50/p99/max/mean (ms) of durations in ns (:func:`benchutil.percentiles`)."""
+    return percentiles(np.asarray(ns, dtype=float) / 1e6)
 
 
 def make_states(n, seed):
@@ -76,9 +73,8 @@ def make_states(n, seed):
     return q, qd
 
 
-def shipped_gains(arch='active_his', vehicle='suv_table3_2'):
-    import his
-    path = Path(his.__file__).parent / 'data' / 'control' / f'gains_{arch}_{vehicle}.npz'
+def shipped_gains(arch='active_his'):
+    path = shipped_gains_path(arch)
     if not path.is_file():
         raise BenchError(f'{path} missing: run `his control design --arch {arch}` first')
     return path
@@ -170,11 +166,11 @@ def children_for(phase, a, env, logdir):
 
 def run_phase(phase, a, env, logdir, running):
     import rclpy
-    from his_ros.convert import ns_to_stamp
-    from his_ros.runner import apply_sched_priority, make_executor
 
     from his_msgs.msg import CircuitConfig, ServoCommand, StepAck, VehicleState
     from his_ros import qos
+    from his_ros.convert import ns_to_stamp
+    from his_ros.runner import apply_sched_priority, make_executor
 
     kids = children_for(phase, a, env, logdir)
     viewer = ViewClient(logdir) if phase == 'realtime_view' else None

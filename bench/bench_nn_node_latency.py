@@ -47,17 +47,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from benchutil import BenchError, Child, cpu_s, make_states, percentiles, report_values
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-from bench_mem_node_latency import (  # noqa: E402
-    BenchError,
-    Child,
-    cpu_s,
-    make_states,
-    percentiles,
-    report_values,
-)
+
 
 TARGET_P99_US = 300.0
 #: /diagnostics series of the in-node work (payload -> output filled) per node
@@ -113,11 +106,11 @@ def offline(n, pace_s=0.0):
 def run_phase(kind, a, env, logdir, children):
     import rclpy  # noqa: F401
     from diagnostic_msgs.msg import DiagnosticArray
-    from his_ros.convert import ns_to_stamp
-    from his_ros.runner import make_executor
 
     from his_msgs.msg import ModeEnergy, ModeRatioEstimate, SuspensionMeasurement, VehicleState
     from his_ros import qos
+    from his_ros.convert import ns_to_stamp
+    from his_ros.runner import make_executor
 
     if kind == 'mem':
         in_topic, in_type = '/his/vehicle_state', VehicleState

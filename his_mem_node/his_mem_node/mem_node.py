@@ -10,29 +10,32 @@ Stamps from the future and clock jumps follow his_ros.time_guard.
 
 import time
 
-from his_ros.convert import decode_counted, fill_mode_energy_sample, stamp_ns, state_arrays
-from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
-from his_ros.params import Param, declare
-from his_ros.runner import executor_param, realtime_params
-from his_ros.time_guard import clock_jump_param, guard_for
 from rclpy.node import Node
 
 from his.errors import ParameterError
 from his.mem import MotionModeEnergy
+from his.mem.energy import DEFAULT_ALPHA_J, DEFAULT_BETA_J, DEFAULT_MIN_TOTAL_ENERGY_J
 from his.models import build_model
 from his.params import load_vehicle
+from his.params.vehicle import DEFAULT_VEHICLE
 from his.ranges import all_finite
-from his_msgs.msg import ModeEnergy, StepAck, VehicleState
+from his_msgs.msg import ModeEnergy, VehicleState
 from his_ros import qos
+from his_ros.convert import decode_counted, fill_mode_energy_sample, stamp_ns, state_arrays
+from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
+from his_ros.lockstep import StepAcker
+from his_ros.params import Param, declare
+from his_ros.runner import executor_param, realtime_params, run
+from his_ros.time_guard import clock_jump_param, guard_for
 
 SPECS = (
-    Param('vehicle', 'suv_table3_2', str, 'vehicle parameter set: shipped name or YAML path'),
-    Param('alpha_J', 20.0, float, 'vibration / vib-motion energy threshold alpha (J); '
+    Param('vehicle', DEFAULT_VEHICLE, str, 'vehicle parameter set: shipped name or YAML path'),
+    Param('alpha_J', DEFAULT_ALPHA_J, float, 'vibration / vib-motion energy threshold alpha (J); '
           '< beta_J', min=1e-9, max=1e9, read_only=False),
-    Param('beta_J', 1000.0, float, 'vib-motion / ext-motion energy threshold beta (J); '
+    Param('beta_J', DEFAULT_BETA_J, float, 'vib-motion / ext-motion energy threshold beta (J); '
           '> alpha_J', min=1e-9, max=1e12, read_only=False),
-    Param('min_total_energy_J', 1e-9, float, 'total energy below which no mode dominates (J)',
-          min=0.0, max=1e6, read_only=False),
+    Param('min_total_energy_J', DEFAULT_MIN_TOTAL_ENERGY_J, float, 'total energy below '
+          'which no mode dominates (J)', min=0.0, max=1e6, read_only=False),
     Param('max_age_s', 0.5, float, 'drop states older than this against the node clock (s); '
           '0 disables', min=0.0, max=3600.0, read_only=False),
     Param('qos', 'lockstep', str, 'QoS of the state/energy topics',
@@ -73,8 +76,7 @@ class MemNode(Node):
             ModeEnergy, p['output_topic'], qos.PROFILES[p['qos']],
             event_callbacks=qos.mismatch_callbacks(self, self.diag, p['output_topic'],
                                                    'publisher'))
-        self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
-                        if p['lockstep_ack'] else None)
+        self.acker = StepAcker(self, p['lockstep_ack'])
         self.sub = qos.subscribe(
             self, VehicleState, p['input_topic'], self.on_raw_state, qos.READER_PROFILES[p['qos']],
             raw=True, event_callbacks=qos.mismatch_callbacks(self, self.diag, p['input_topic'],
@@ -121,15 +123,11 @@ class MemNode(Node):
         self.pub.publish(out)
         self.diag.count('published')
         self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
-        if self.ack_pub is not None:
-            self.ack_pub.publish(StepAck(header=msg.header,
-                                         node_name=self.get_fully_qualified_name(),
-                                         sample_index=msg.sample_index))
+        self.acker.ack(msg.header, msg.sample_index)
 
 
 
 def main(args=None):
-    from his_ros.runner import run
     raise SystemExit(run(MemNode, args))
 
 

@@ -18,20 +18,22 @@ stamps).
 
 import time
 
-from his_ros.convert import decode_counted, measurement_channels, stamp_ns
-from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
-from his_ros.params import Param, declare
-from his_ros.runner import executor_param, realtime_params
-from his_ros.time_guard import clock_jump_param, guard_for
 from rclpy.node import Node
 
 from his.mem.modes import mode_index
 from his.nn.classifier import ModeRatioClassifier, StreamingEstimator
 from his.nn.fullcar import FullCarClassifier, FullCarStreamingEstimator
 from his.params import load_vehicle
+from his.params.vehicle import DEFAULT_VEHICLE
 from his.ranges import all_finite
-from his_msgs.msg import ModeRatioEstimate, ModeRatioFullEstimate, StepAck, SuspensionMeasurement
+from his_msgs.msg import ModeRatioEstimate, ModeRatioFullEstimate, SuspensionMeasurement
 from his_ros import qos
+from his_ros.convert import decode_counted, measurement_channels, stamp_ns
+from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
+from his_ros.lockstep import StepAcker
+from his_ros.params import Param, declare
+from his_ros.runner import executor_param, realtime_params, run
+from his_ros.time_guard import clock_jump_param, guard_for
 
 CORNERS = ('FL', 'FR', 'RL', 'RR')
 ALL_USED = [True] * 4          # deflection_used of a sample with every channel used
@@ -39,7 +41,7 @@ BODY_SLOTS = (mode_index('body_bounce'), mode_index('body_pitch'), mode_index('b
 
 SPECS = (
     Param('model', '', str, 'mode-ratio model file (.npz); empty = the shipped default'),
-    Param('vehicle', 'suv_table3_2', str, 'full-car parameter set the model must be for'),
+    Param('vehicle', DEFAULT_VEHICLE, str, 'full-car parameter set the model must be for'),
     Param('interpretation', 'model', str, "eqs 4.11-4.12 reading (docs/nn.md); 'model' = "
           "the model file's", choices=('model', 'segment', 'floor', 'thesis')),
     Param('combination', 'energy', str, 'plane combination of section 4.6 (docs/nn.md)',
@@ -93,8 +95,7 @@ class NnNode(Node):
                 event_callbacks=qos.mismatch_callbacks(self, self.diag, p['full_car_topic'],
                                                        'publisher'))
             self.diag.set_value('full_car_model', p['full_car_model'] or 'shipped default')
-        self.ack_pub = (self.create_publisher(StepAck, '/his/step_ack', qos.ACK)
-                        if p['lockstep_ack'] else None)
+        self.acker = StepAcker(self, p['lockstep_ack'])
         self.sub = qos.subscribe(
             self, SuspensionMeasurement, p['input_topic'], self.on_raw,
             qos.READER_PROFILES[p['qos']], raw=True,
@@ -165,10 +166,7 @@ class NnNode(Node):
         self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
         if self.full is not None:
             self._full_car(msg, t, defl, defl_ok, hub, hub_ok)
-        if self.ack_pub is not None:
-            self.ack_pub.publish(StepAck(header=msg.header,
-                                         node_name=self.get_fully_qualified_name(),
-                                         sample_index=msg.sample_index))
+        self.acker.ack(msg.header, msg.sample_index)
 
     def _full_car(self, msg, t, defl, defl_ok, hub, hub_ok):
         """The seven-mode estimate of the same sample (his.nn.fullcar, time t in s from the
@@ -213,7 +211,6 @@ class NnNode(Node):
 
 
 def main(args=None):
-    from his_ros.runner import run
     raise SystemExit(run(NnNode, args))
 
 

@@ -11,10 +11,10 @@ four-post rig driven by the excitation generator of :mod:`his.rig.excitation`
 ``road.rig_command_topic`` (what rig_bridge_node's ``sim`` driver publishes).
 
 10-DOF only: ``suspension`` adds a :mod:`his.hydraulics` system under the car
-(spring-damper only, passive HIS, anti-roll bar; see :mod:`his_plant_node.plants`), and
+(spring-damper only, passive HIS, anti-roll bar; see :mod:`his.sim.plants`), and
 ``actuation.enabled`` closes the loop of the active HIS: the plant subscribes
 ``/his/servo_command`` (ServoCommand) and ``/his/circuit_config`` (CircuitConfig) and
-applies the servo forces of :class:`his_ros.actuation.ActuatorModel` (eq 7.15 pressure unit,
+applies the servo forces of :class:`his.hydraulics.actuator.ActuatorModel` (eq 7.15 pressure unit,
 directional valves with a finite switching time) on top of the suspension system; with
 ``actuation.flow_limited`` (default) the servo also sees the strut deflection rates of each
 sample (its load flow against the valve's rated flow, as the offline studies). In
@@ -46,106 +46,28 @@ The run ends after ``duration_s`` (then the node exits 0) or on SIGINT.
 
 import time
 
-import numpy as np
-from his_ros.convert import fill_measurement, ns_to_stamp
-from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
-from his_ros.params import Param, declare, group
-from his_ros.runner import realtime_params
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rig_bridge_node.excitation_params import excitation_specs
 from rosgraph_msgs.msg import Clock
 
 from his.errors import ParameterError
-from his.mem import MotionModeEnergy
-from his.params import load_vehicle
-from his_msgs.msg import RunStatus, StepAck, SuspensionMeasurement, VehicleState
-from his_plant_node.plants import SUSPENSIONS, build_plant, fill_planar_measurement
+from his.hydraulics.actuator import ActuatorModel
+from his.sim.plants import circuit_gauge_pressures, plant_from_params
+from his_msgs.msg import RigCommand, RunStatus, SuspensionMeasurement, VehicleState
+from his_plant_node.messages import fill_circuit_pressures, fill_planar_measurement, state_filler
+from his_plant_node.parameters import SPECS
 from his_ros import qos
+from his_ros.actuation import ActuationInput
+from his_ros.convert import fill_measurement, ns_to_stamp
+from his_ros.diagnostics import NodeDiagnostics
+from his_ros.lockstep import AckBarrier
+from his_ros.params import declare
+from his_ros.runner import run
 
-NO_SCENARIO = ('', 'unnamed')
 #: Real time: while catching up, serve one callback (command, configuration, set-point) at
 #: least this often (s), so a long burst does not overflow the subscription queues.
 SERVE_PERIOD_S = 0.005
 
-SPECS = (
-    Param('vehicle', 'suv_table3_2', str, 'vehicle parameter set: shipped name or YAML path'),
-    Param('model', '7dof', str, 'vehicle model: linear 7-DOF or nonlinear 10-DOF car',
-          choices=('7dof', '10dof')),
-    Param('scenario', 'unnamed', str, "his.scenarios name or YAML path (road, driver, speed; "
-          "reported in /his/run_status); '' or 'unnamed' = use the road.* parameters"),
-    Param('dt_s', 0.001, float, 'integration and publication step (s)', min=1e-5, max=0.01),
-    Param('duration_s', -1.0, float, "simulated duration (s); 0 = until SIGINT; < 0 = the "
-          "scenario's duration (5 s without a scenario)", min=-1.0, max=1e7),
-    Param('timing', 'lockstep', str, 'timing mode', choices=('lockstep', 'realtime')),
-    *realtime_params(),
-    Param('frame_id', 'base_link', str, 'header frame_id (ISO 8855 vehicle frame)'),
-    Param('state_topic', '/his/vehicle_state', str, 'VehicleState topic'),
-    Param('measurement_topic', '/his/suspension_measurement', str, 'SuspensionMeasurement topic'),
-    Param('lockstep.participants', [''], 'str[]', 'fully qualified names of nodes whose StepAck '
-          'each sample waits for (lock-step); empty entries are ignored'),
-    Param('lockstep.min_subscribers', 1, int, 'start once the state topic has this many '
-          'subscribers (lock-step)', min=0, max=100),
-    Param('lockstep.wait_topics', [''], 'str[]', 'also wait until each of these topics has a '
-          'publisher and a subscriber (e.g. /his/mode_energy: the recorder reads it with a '
-          'volatile QoS, so it must be matched before the first sample); empty = none'),
-    Param('lockstep.start_delay_s', 0.2, float, 'wait this long after the readers appeared '
-          'before the first sample (s)', min=0.0, max=60.0),
-    Param('lockstep.start_timeout_s', 30.0, float, 'give up if the subscribers do not appear '
-          'within this time (s)', min=0.1, max=600.0),
-    Param('realtime.start', 'auto', str, "real-time start condition: 'wait' = as lock-step, "
-          "once the state topic has lockstep.min_subscribers subscribers and every "
-          "lockstep.wait_topics topic a publisher and a subscriber (lockstep.start_delay_s "
-          "after, lockstep.start_timeout_s at most); 'immediate' = at once; 'auto' = 'wait' "
-          "for a bounded run (duration_s != 0), 'immediate' for an unbounded one",
-          choices=('auto', 'wait', 'immediate')),
-    Param('realtime.max_lag_s', 0.05, float, 'real time: a sample published more than this '
-          'after its wall-clock due time counts as an overrun (s)', min=0.0, max=10.0),
-    Param('lockstep.ack_timeout_s', 5.0, float, 'give up if a step is not acknowledged within '
-          'this time (s)', min=0.01, max=600.0),
-    Param('road.type', 'flat', str, "road input; 'rig_excitation' = the road.rig.* "
-          "excitation under the posts, 'rig_command' = follow RigCommand set-points",
-          choices=('flat', 'bump', 'pothole', 'sine', 'rig_excitation', 'rig_command')),
-    Param('road.height_m', 0.1, float, 'bump height a (m), eq 3.17; negative = pothole',
-          min=-0.5, max=0.5),
-    Param('road.width_m', 0.2, float, 'bump width b (m), eq 3.17', min=0.001, max=20.0),
-    Param('road.speed_mps', 20 / 3.6, float, 'vehicle speed over the bump (m/s)', min=0.01,
-          max=70.0),
-    Param('road.start_m', 1.0, float, 'distance from the front axle to the bump at t = 0 (m)',
-          min=0.0, max=1000.0),
-    Param('road.track', 'both', str, 'wheels that meet the bump',
-          choices=('left', 'right', 'both')),
-    Param('road.amplitude_m', [0.0, 0.0, 0.0, 0.0], 'float[]', 'sine amplitude per wheel '
-          'FL FR RL RR (m), eq 3.18', min=-0.2, max=0.2),
-    Param('road.frequency_hz', 1.0, float, 'sine frequency (Hz)', min=0.0, max=100.0),
-    Param('road.phase_rad', [0.0, 0.0, 0.0, 0.0], 'float[]', 'sine phase per wheel (rad)',
-          min=-100.0, max=100.0),
-    Param('road.noise_std_m', 0.0, float, 'white-noise standard deviation per wheel (m)',
-          min=0.0, max=0.1),
-    Param('road.seed', 0, int, 'noise seed', min=0, max=2**31 - 1),
-    Param('road.rig_command_topic', '/his/sim_rig/command', str, "RigCommand topic the "
-          "posts follow with road.type 'rig_command'"),
-    *excitation_specs('road.rig'),
-    Param('suspension', 'spring_damper', str, 'suspension-force system under the 10-DOF car '
-          '(his.hydraulics)', choices=SUSPENSIONS),
-    Param('his_working_pressure_pa', 20e5, float, 'passive HIS working pressure (Pa)',
-          min=1e5, max=2e7),
-    Param('actuation.enabled', False, bool, 'apply ServoCommand + CircuitConfig forces '
-          '(active HIS closed loop; 10-DOF only)'),
-    Param('actuation.architecture', 'active_his', str, 'actuator architecture',
-          choices=('active_his', 'full_active')),
-    Param('actuation.hydraulics', 'auto', str, "servo/valve model: 'model' (his.hydraulics), "
-          "'ideal' (instant), 'auto' (model when importable)",
-          choices=('auto', 'model', 'ideal')),
-    Param('actuation.flow_limited', True, bool, 'servo limited to its rated flow by the '
-          'strut load flow (PressureControlUnit.derivatives_with_flow; hydraulics model)'),
-    Param('actuation.timeout_s', 0.05, float, 'command older than this (plant time) gives '
-          'zero force (s)', min=1e-4, max=10.0),
-    Param('initial.mode', '', str, "start in a free vibration of this mode ('' = at rest)"),
-    Param('initial.amplitude', 0.01, float, 'largest entry of that mode shape at t = 0 (m or rad)',
-          min=-1.0, max=1.0),
-    diagnostics_param(),
-)
 
 
 class PlantNode(Node):
@@ -155,36 +77,14 @@ class PlantNode(Node):
         super().__init__('plant_node')
         self.stop = stop
         self.p = p = declare(self, SPECS)
-        vehicle = load_vehicle(p['vehicle'])
-        if vehicle.layout != 'full_car':
-            raise ParameterError(f'vehicle {vehicle.name!r} has layout {vehicle.layout}; the '
-                                 f'7dof model needs a full_car parameter set')
-        road_cfg = group(p, 'road')
-        if len(road_cfg['amplitude_m']) != 4 or len(road_cfg['phase_rad']) != 4:
-            raise ParameterError('road.amplitude_m and road.phase_rad need 4 values (FL FR RL RR)')
-        scenario = None
-        if p['scenario'] not in NO_SCENARIO:
-            from his.scenarios import load_scenario
-            scenario = load_scenario(p['scenario'])
-        x0_mode = None
-        if p['initial.mode']:
-            def x0_mode(linear):
-                return MotionModeEnergy(linear).mode_state(p['initial.mode'],
-                                                           p['initial.amplitude'])
-        duration = p['duration_s']
-        if duration < 0:
-            duration = scenario.duration if scenario is not None else 5.0
-        self.plant, what = build_plant(vehicle, p['model'], scenario, road_cfg, p['dt_s'],
-                                       x0_mode, duration if duration > 0 else None,
-                                       p['suspension'], p['his_working_pressure_pa'])
-        self.n_samples = int(round(duration / p['dt_s'])) + 1 if duration > 0 else None
+        self.plant, what, vehicle, scenario, self.n_samples = plant_from_params(p)
+        road_type = p['road.type']
         self.lockstep = p['timing'] == 'lockstep'
         start = p['realtime.start']
         if start == 'auto':
             start = 'wait' if self.n_samples is not None else 'immediate'
         # lock-step always waits; real time waits unless 'immediate'
         self.wait_start = self.lockstep or start == 'wait'
-        self.participants = {n for n in p['lockstep.participants'] if n}
         self.diag = NodeDiagnostics(self)
         self.diag.set_value('vehicle', vehicle.name)
         self.diag.set_value('model', p['model'])
@@ -194,15 +94,13 @@ class PlantNode(Node):
         if p['actuation.enabled']:
             if p['model'] != '10dof':
                 raise ParameterError('actuation.enabled needs model 10dof')
-            from his_ros.actuation import ActuationInput, ActuatorModel
             self.act = ActuationInput(self, ActuatorModel(
                 p['actuation.architecture'], p['actuation.hydraulics'], p['actuation.timeout_s'],
                 flow_limited=p['actuation.flow_limited']),
                 self.diag, 'lockstep' if self.lockstep else 'sensor')
             self.diag.set_value('actuation', p['actuation.architecture'])
         self.road = getattr(self.plant, 'sim', self.plant).road
-        if road_cfg['type'] == 'rig_command' and scenario is None:
-            from his_msgs.msg import RigCommand
+        if road_type == 'rig_command' and scenario is None:
             self.create_subscription(RigCommand, p['road.rig_command_topic'], self.on_rig_command,
                                      10)
         profile = qos.PROFILES['lockstep' if self.lockstep else 'sensor']
@@ -214,9 +112,8 @@ class PlantNode(Node):
         self.meas_pub = pub(SuspensionMeasurement, p['measurement_topic'], profile)
         self.status_pub = pub(RunStatus, '/his/run_status', qos.STATUS)
         self.clock_pub = pub(Clock, '/clock', 10) if self.lockstep else None
-        self.acked = {}
-        if self.participants:
-            self.create_subscription(StepAck, '/his/step_ack', self.on_ack, qos.ACK)
+        self.barrier = AckBarrier(self, p['lockstep.participants'])
+        self.fill_state = state_filler(self.plant)
         self.state_msg, self.meas_msg = VehicleState(), SuspensionMeasurement()
         self.started = None
         self.max_lag = 0.0
@@ -248,10 +145,6 @@ class PlantNode(Node):
             self.diag.set_value(f'actuation_{key}', n)
         return f
 
-    def on_ack(self, msg):
-        if msg.sample_index >= self.acked.get(msg.node_name, -1):
-            self.acked[msg.node_name] = msg.sample_index
-
     def _status(self, state):
         msg = RunStatus(source_node=self.get_fully_qualified_name(), scenario=self.p['scenario'],
                         state=state, last_sample_index=max(self.plant.index, 0),
@@ -263,7 +156,7 @@ class PlantNode(Node):
         stamp = ns_to_stamp(self.t_base_ns + round(sample.t * 1e9))
         if self.clock_pub is not None:
             self.clock_pub.publish(Clock(clock=stamp))
-        self.plant.fill_state(self.state_msg, sample, self.p['frame_id'], stamp)
+        self.fill_state(self.state_msg, sample, self.p['frame_id'], stamp)
         self.state_pub.publish(self.state_msg)
         meas = self.plant.measurement(sample)
         fill_measurement(self.meas_msg, sample, meas, self.plant.model_id, self.p['frame_id'],
@@ -276,15 +169,9 @@ class PlantNode(Node):
 
     def _fill_pressures(self, msg):
         """Circuit gauge pressures (module docstring), valid with a passive HIS or actuation."""
-        base = getattr(self.plant, 'circuit_pressures', lambda: None)()
-        if base is None and self.act is None:
-            return
-        p = np.zeros(2) if base is None else np.asarray(base, float)
-        if self.act is not None:
-            dp = self.act.model.dp
-            p = p + np.array([dp / 2, -dp / 2])
-        msg.circuit_pressure = [float(v) for v in p]
-        msg.circuit_pressure_valid = [True, True]
+        p = circuit_gauge_pressures(self.plant, None if self.act is None else self.act.model)
+        if p is not None:
+            fill_circuit_pressures(msg, p)
 
     def _done(self):
         return self.n_samples is not None and self.plant.index + 1 >= self.n_samples
@@ -306,8 +193,7 @@ class PlantNode(Node):
             unmatched = [t for t in self.p['lockstep.wait_topics'] if t and not (
                 self.count_publishers(t) and self.count_subscribers(t))]
             # every participant's StepAck publisher matched: no early ack is lost
-            if self.lockstep and self.participants and self.count_publishers(
-                    '/his/step_ack') < len(self.participants):
+            if self.lockstep and not self.barrier.publishers_matched()[0]:
                 unmatched.append('/his/step_ack')
             if have < need or unmatched:
                 if time.monotonic() - self.created > self.p['lockstep.start_timeout_s']:
@@ -337,25 +223,10 @@ class PlantNode(Node):
         self._await_step(executor, sample.index)
 
     def _await_step(self, executor, index):
-        timeout = self.p['lockstep.ack_timeout_s']
-        deadline = time.monotonic() + timeout
-        while any(self.acked.get(n, -1) < index for n in self.participants) or (
-                self.act is not None and not (self.act.has_command(index)
-                                              and self.act.has_config(index))):
-            executor.spin_once(timeout_sec=0.005)
-            if self.stop:
-                return
-            if time.monotonic() > deadline:
-                missing = sorted(n for n in self.participants if self.acked.get(n, -1) < index)
-                if self.act is not None and not self.act.has_command(index):
-                    missing.append('ServoCommand')
-                if self.act is not None and not self.act.has_config(index):
-                    missing.append('CircuitConfig')
-                self.diag.set_error(f'lock-step: no StepAck for sample {index} from {missing} '
-                                    f'within {timeout} s; stopping')
-                self.exit_code = 1
-                return self.stop.request('ack timeout')
-        executor.spin_once(timeout_sec=0)
+        if not self.barrier.await_step(
+                executor, index, self.p['lockstep.ack_timeout_s'], self.stop, self.diag,
+                None if self.act is None else self.act.missing_for(index)):
+            self.exit_code = 1
 
     def _realtime_step(self, executor):
         """Publish every sample that is due by the wall clock (never skipping one: the time
@@ -396,7 +267,6 @@ class PlantNode(Node):
 
 
 def main(args=None):
-    from his_ros.runner import run
     raise SystemExit(run(PlantNode, args))
 
 

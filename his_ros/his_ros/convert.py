@@ -11,10 +11,8 @@ from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message
 
 from his.mem import NUM_MODES
-from his.ranges import ACCEL_M_S2, DEFLECTION_M, channel_ok, check_state
-
-N_Q = 7      # 7-DOF coordinates
-N_WHEELS = 4
+from his.models.state import N_Q, N_WHEELS, check_state
+from his.ranges import ACCEL_M_S2, DEFLECTION_M, channel_ok
 
 
 def decode_counted(diag, data, cls):
@@ -44,18 +42,14 @@ def ns_to_stamp(ns):
 def state_arrays(msg):
     """``(X (14,), z_g (4,))`` of a VehicleState, or ``(None, reason)`` if it is unusable.
 
-    Reasons: ``'wrong_size'`` (an array of the wrong length), ``'non_finite'`` (NaN/Inf),
+    Reasons (:func:`his.models.state.check_state`): ``'wrong_size'`` (an array of the wrong
+    length), ``'non_finite'`` (NaN/Inf),
     ``'out_of_range'`` (finite, but outside the physical range of :mod:`his.ranges`).
     """
-    q, qd, zg = msg.q, msg.q_dot, msg.z_g
-    if len(q) != N_Q or len(qd) != N_Q or len(zg) != N_WHEELS or len(msg.z_g_dot) != N_WHEELS:
-        return None, 'wrong_size'
-    X = np.concatenate([np.asarray(q, dtype=float), np.asarray(qd, dtype=float)])
-    zg = np.asarray(zg, dtype=float)
-    reason = check_state(X, zg, msg.z_g_dot)
-    if reason is not None:
-        return None, reason
-    return X, zg
+    arrays = check_state(msg.q, msg.q_dot, msg.z_g, msg.z_g_dot)
+    if arrays[0] is None:
+        return arrays
+    return np.concatenate(arrays[:2]), arrays[2]
 
 
 def measurement_channels(msg):

@@ -43,7 +43,7 @@ from his.params.vehicle import load_vehicle
 from his_ros.bag_player import message_class
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare, group
-from his_ros.runner import executor_param
+from his_ros.runner import executor_param, run
 
 SPECS = (
     Param('host', '127.0.0.1', str, 'address the WebSocket server binds to (0.0.0.0: all)'),
@@ -280,7 +280,6 @@ class LiveViewNode(Node):
 
 
 def main(args=None):
-    from his_ros.runner import run
     raise SystemExit(run(LiveViewNode, args))
 
 

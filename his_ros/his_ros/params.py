@@ -15,7 +15,6 @@ read-only), so ``ros2 param describe`` documents it; every numeric one carries a
 """
 
 import difflib
-from dataclasses import dataclass
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -24,6 +23,13 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.parameter import Parameter
+
+from his.errors import ParameterError
+from his.params.spec import Param, group
+
+__all__ = ['Param', 'check_overrides', 'declare', 'descriptor', 'group']
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
@@ -34,40 +40,6 @@ _TYPES = {
 #: the range given to a numeric parameter whose spec leaves one side open
 _FLOAT_MAX = 1.7976931348623157e308
 _INT_MIN, _INT_MAX = -2**63, 2**63 - 1
-
-
-@dataclass(frozen=True)
-class Param:
-    """One parameter: name, default, type, description (with unit), optional checks."""
-
-    name: str
-    default: object
-    type: object
-    description: str
-    min: float = None
-    max: float = None
-    choices: tuple = None
-    read_only: bool = True
-
-    def check(self, value):
-        """Return an error text, or '' if the value is acceptable."""
-        want = {bool: bool, int: int, float: (int, float), str: str}.get(self.type)
-        if want is not None and (not isinstance(value, want)
-                                 or (self.type is not bool and isinstance(value, bool))):
-            return (f'{self.name} = {value!r} is a {type(value).__name__}; expected '
-                    f'{self.type.__name__}')
-        if self.choices is not None and value not in self.choices:
-            return f'{self.name} = {value!r} must be one of {list(self.choices)}'
-        vals = value if isinstance(value, (list, tuple)) else [value]
-        if self.type in (int, float, 'float[]', 'int[]'):
-            for v in vals:
-                if v != v or v in (float('inf'), float('-inf')):
-                    return f'{self.name} = {value!r} must be finite'
-                if self.min is not None and v < self.min:
-                    return f'{self.name} = {value!r} must be >= {self.min}'
-                if self.max is not None and v > self.max:
-                    return f'{self.name} = {value!r} must be <= {self.max}'
-        return ''
 
 
 def descriptor(p):
@@ -103,7 +75,6 @@ def _as_declared(spec, value):
 
 def _widen_overrides(node, specs):
     """Let an integer override of a double parameter through rclpy's static typing."""
-    from rclpy.parameter import Parameter
     overrides = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
     for p in specs:
         ov = overrides.get(p.name)
@@ -122,7 +93,6 @@ def check_overrides(node):
     his.errors.ParameterError
         Naming the unknown parameter and the nearest declared one (difflib).
     """
-    from his.errors import ParameterError
     overrides = getattr(node, '_parameter_overrides', {})
     unknown = sorted(n for n in overrides if not node.has_parameter(n))
     if not unknown:
@@ -164,9 +134,7 @@ def declare(node, specs, validate=None, on_change=None, strict=True):
     his.errors.ParameterError
         Naming the first invalid parameter and what was expected.
     """
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-    from his.errors import ParameterError
     by_name = {p.name: p for p in specs}
     _widen_overrides(node, specs)
     for p in specs:
@@ -231,7 +199,6 @@ def declare(node, specs, validate=None, on_change=None, strict=True):
 
 def _widen(specs, params):
     """Pre-set callback: an integer set for a double parameter becomes that double."""
-    from rclpy.parameter import Parameter
     out = []
     for prm in params:
         spec = specs.get(prm.name)
@@ -251,9 +218,3 @@ def _convert(spec, value):
     if spec.type == 'int[]':
         return [int(v) for v in value]
     return value
-
-
-def group(values, prefix):
-    """The ``prefix.*`` entries of a parameter dict, with the prefix stripped."""
-    cut = len(prefix) + 1
-    return {k[cut:]: v for k, v in values.items() if k.startswith(prefix + '.')}

@@ -43,6 +43,8 @@ import time
 
 from rclpy.clock import ClockType
 
+from his_ros.params import Param
+
 #: default discontinuity threshold (s): beyond any sample period of the stack, below any
 #: clock step worth resynchronising to.
 CLOCK_JUMP_S = 1.0
@@ -50,7 +52,6 @@ CLOCK_JUMP_S = 1.0
 
 def clock_jump_param():
     """The ``clock_jump_s`` parameter of a node (read by :func:`guard_for`)."""
-    from his_ros.params import Param
     return Param('clock_jump_s', CLOCK_JUMP_S, float, 'a stamp more than this away from the '
                  'last one, in either direction, is a time discontinuity: a lone one is '
                  'dropped as an outlier, a confirmed one is a clock jump the node '

@@ -15,8 +15,6 @@ errors are counted on /diagnostics. See docs/rig-bridge.md.
 import time
 
 import numpy as np
-from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
-from his_ros.params import Param, declare, group
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from std_msgs.msg import Bool
@@ -28,13 +26,16 @@ from his.params import load_vehicle
 from his.rig.bridge import RigBridge
 from his.rig.driver import available, load_driver
 from his.rig.excitation import excitation_from_config, vehicle_mass
+from his.rig.excitation_params import excitation_specs
 from his.rig.frames import MODE_ACTIVE, MODE_SAFE, CommandFrame
 from his.rig.limits import RigLimits
 from his.rig.watchdog import Watchdog
 from his_msgs.msg import CircuitConfig, RigCommand, ServoCommand, SuspensionMeasurement
 from his_ros import qos
+from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
+from his_ros.params import Param, declare, group
+from his_ros.runner import run
 
-from .excitation_params import excitation_specs
 from .messages import fill_measurement, fill_rig_command, valves_from_circuit_config
 
 T62 = RigLimits()
@@ -300,7 +301,6 @@ class RigBridgeNode(Node):
 
 
 def main(args=None):
-    from his_ros.runner import run
     raise SystemExit(run(RigBridgeNode, args))
 
 

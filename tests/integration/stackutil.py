@@ -92,6 +92,30 @@ def stop_node(proc, timeout=20):
     return proc.returncode, proc.log.read_text()
 
 
+def random_gains(tmp, arch, seed=3):
+    """A gains file of random 14-state gains for the SUV (not a design: node plumbing
+    tests); returns (ControllerGains, path)."""
+    import numpy as np
+
+    from his.control.gains import (
+        CONTROL_MODES,
+        STATE_Q_QDOT,
+        STATE_VOCABULARY,
+        ControllerGains,
+        save_gains,
+    )
+    from his.params import load_vehicle
+    v = load_vehicle('suv_table3_2')
+    m = 1 if arch == 'active_his' else 4
+    rng = np.random.default_rng(seed)
+    g = ControllerGains(
+        architecture=arch, K={mode: rng.normal(size=(m, 14)) * 1e4 for mode in CONTROL_MODES},
+        state_names=STATE_Q_QDOT, state_units=tuple(STATE_VOCABULARY[s] for s in STATE_Q_QDOT),
+        gamma=dict.fromkeys(CONTROL_MODES, 1.0), vehicle_name=v.name,
+        vehicle_digest=v.digest(), u_max=np.full(m, 1e9))
+    return g, save_gains(Path(tmp) / f'{arch}.npz', g)
+
+
 @contextlib.contextmanager
 def cpu_hog(n=None):
     """``n`` busy-loop processes (default: one per CPU this process may use) at normal
@@ -137,9 +161,9 @@ def spin_until(node, cond, timeout):
 def vehicle_state(index, stamp_ns, rng):
     """A 7-DOF VehicleState with small random q, q_dot and z_g (``rng``: numpy Generator)."""
     import numpy as np
-    from his_ros.convert import ns_to_stamp
 
     from his_msgs.msg import VehicleState
+    from his_ros.convert import ns_to_stamp
     msg = VehicleState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.model_id = '7dof'

@@ -13,8 +13,9 @@
 (N, |F_z - F_z(0)| over the four wheels), suspension deflection (m), control energy (J, the
 positive work of the servo cylinders on the car) and peak hydraulic power (W). The servo
 force is not a recorded topic: it is recomputed by replaying the recorded CircuitConfig and
-ServoCommand, sample by sample, through the plant's own :class:`his_ros.actuation.ActuatorModel`
-(deterministic in lock-step: the same calls in the same order as in the plant). The power is
+ServoCommand, sample by sample, through the plant's own
+:class:`his.hydraulics.actuator.ActuatorModel` (deterministic in lock-step: the same calls in
+the same order as in the plant). The power is
 ``P_k = f_servo,k . s_dot_k`` (= dp * load flow), with the strut rates from the recorded
 VehicleState.
 """
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from his.errors import BagError, HisError
+from his.params.vehicle import DEFAULT_VEHICLE
 
 REPO_FILES = ('stacks/closed_loop_demo.yaml', 'config/closed_loop_demo.yaml',
               'stacks/scenario_10dof.yaml')
@@ -71,7 +73,7 @@ def servo_replay(configs, commands, actuation):
     actuation : dict
         The plant's ``actuation`` parameters (architecture, hydraulics, timeout_s).
     """
-    from his_ros.actuation import ActuatorModel
+    from his.hydraulics.actuator import ActuatorModel
     model = ActuatorModel(actuation.get('architecture', 'active_his'),
                           actuation.get('hydraulics', 'auto'), actuation.get('timeout_s', 0.05))
     cfg = {m.sample_index: m for m in configs}
@@ -90,7 +92,7 @@ def servo_replay(configs, commands, actuation):
     return f, dp
 
 
-def run_metrics(path, vehicle='suv_table3_2', actuation=None):
+def run_metrics(path, vehicle=DEFAULT_VEHICLE, actuation=None):
     """The comparison metrics (module docstring) of one bag, as a dict of SI numbers."""
     from his.models import build_model
     from his.params import load_vehicle
@@ -160,9 +162,9 @@ def _demo(args):
             f'recorder.bag_path={passive_bag}'])
         if code != 0:
             raise HisError(f'the passive stack failed (exit {code})')
-    active = run_metrics(active_bag, plant.get('vehicle', 'suv_table3_2'),
+    active = run_metrics(active_bag, plant.get('vehicle', DEFAULT_VEHICLE),
                          plant.get('actuation', {}))
-    passive = run_metrics(passive_bag, plant.get('vehicle', 'suv_table3_2'), None)
+    passive = run_metrics(passive_bag, plant.get('vehicle', DEFAULT_VEHICLE), None)
     if args.json:
         print(json.dumps({'scenario': plant['scenario'], 'active': active,
                           'passive': passive}, indent=2))

@@ -3,6 +3,8 @@
 import json
 from pathlib import Path
 
+from his.params.vehicle import DEFAULT_VEHICLE
+
 
 def _train(args):
     from tqdm import tqdm
@@ -51,7 +53,8 @@ def _train_full_car(vehicle, args):
     """``his nn train --full-car``: the seven-ratio full-car network (docs/nn.md)."""
     from tqdm import tqdm
 
-    from his.nn.fullcar import FULLCAR_DEFAULTS, save_fullcar, train_fullcar
+    from his.nn.fullcar import FULLCAR_DEFAULTS, save_fullcar
+    from his.nn.fullcar_train import train_fullcar
     settings = {'epochs': args.epochs} if args.epochs else {}
     total = settings.get('epochs', FULLCAR_DEFAULTS['epochs'])
     with tqdm(total=total, desc='his nn train --full-car', unit='epoch',
@@ -65,12 +68,8 @@ def _train_full_car(vehicle, args):
 
 def _full_car(vehicle, args):
     """Beyond the thesis: the full-car network, all seven mode ratios (docs/nn.md)."""
-    from his.nn.fullcar import (
-        DEFAULT_FULLCAR_MODEL,
-        accuracy_fullcar,
-        load_fullcar,
-        validation_fullcar,
-    )
+    from his.nn.fullcar import DEFAULT_FULLCAR_MODEL, load_fullcar
+    from his.nn.fullcar_train import accuracy_fullcar, validation_fullcar
     path = args.fullcar_model or DEFAULT_FULLCAR_MODEL
     meta = load_fullcar(path, vehicle)[0]
     out = {'note': 'beyond the thesis (future work #4): the seven MEM ratios (eq 3.16) from '
@@ -160,7 +159,7 @@ def register(subparsers):
     sub = parser.add_subparsers(dest='nn_command', required=True)
     tr = sub.add_parser('train', help='generate half-car data and train both networks',
                         description='Reproducible for a given seed. Writes models/*.npz.')
-    tr.add_argument('--params', default='suv_table3_2',
+    tr.add_argument('--params', default=DEFAULT_VEHICLE,
                     help='full-car parameter set: shipped name or YAML file')
     tr.add_argument('--seed', type=int, default=0, help='random seed (data and weights)')
     tr.add_argument('--epochs', type=int, default=None, help='training epochs per network')
@@ -190,7 +189,7 @@ def register(subparsers):
     tr.set_defaults(func=_train)
     ev = sub.add_parser('evaluate', help='accuracy protocol (sec 4.8) and validation (4.7)')
     ev.add_argument('--model', default=None, help='model file (default: the shipped one)')
-    ev.add_argument('--params', default='suv_table3_2', help='full-car parameter set')
+    ev.add_argument('--params', default=DEFAULT_VEHICLE, help='full-car parameter set')
     ev.add_argument('--fullcar-model', default=None,
                     help='full-car model file (default: the shipped one)')
     ev.add_argument('--method', default=None, choices=('segment', 'floor', 'thesis'),

@@ -47,6 +47,8 @@ import numpy as np
 
 import his
 from his.errors import ParameterError
+from his.params import load_vehicle
+from his.params.vehicle import DEFAULT_VEHICLE
 from his.yamlio import parse_json
 
 FORMAT_NAME = 'his-controller-gains'
@@ -273,6 +275,13 @@ class ControllerGains:
         return K
 
 
+def shipped_gains_path(architecture, vehicle=DEFAULT_VEHICLE):
+    """Shipped gains file of an architecture and a vehicle (name or YAML path; its stem)
+    in ``his/data/control``: ``gains_<architecture>_<vehicle>.npz``."""
+    return (Path(his.__file__).parent / 'data' / 'control'
+            / f'gains_{architecture}_{Path(str(vehicle)).stem}.npz')
+
+
 def full_state(q, q_dot, z_g=None, z_g_dot=None, dp=0.0, dp_dot=0.0):
     """Full state (24,) in :data:`STATE_LAYOUT` order.
 
@@ -395,7 +404,6 @@ def _vehicle_digest(vehicle):
     if vehicle is None:
         return None, None
     if isinstance(vehicle, (str, os.PathLike)):
-        from his.params import load_vehicle
         vehicle = load_vehicle(vehicle)
     return vehicle.name, vehicle.digest()
 

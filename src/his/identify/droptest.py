@@ -14,48 +14,24 @@ and 2: vertical, at the CG's x station, y = +-half track); the measured ones pas
 """
 
 import dataclasses
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from his.errors import ParameterError
-from his.hydraulics.passive_his import P_ATM
+from his.hydraulics import AntiRollBar
+from his.hydraulics.passive_his import P_ATM, HISParams, ReducedPassiveHIS, roll_stiffness
+from his.identify.records import DropRecord
+from his.models import build_model
+from his.models import car10dof_kernel as kernel
+from his.models.car10dof import Q7, CarInputs
+from his.params import VehicleParams, load_vehicle
+from his.scenarios import load_scenario
+from his.sensors import SensorSet
+from his.sim.car10dof_sim import simulate
+from his.sim.suspension import SuspensionCoupling
 
 DEVICES = ('none', 'anti_roll_bar', 'his')
 DROP_SCENARIOS = {'bounce': 'drop_bounce', 'roll': 'drop_roll', 'pitch': 'drop_pitch'}
-
-
-@dataclass
-class DropRecord:
-    """One drop test: time, measured channels, true channels and what was done.
-
-    Attributes
-    ----------
-    t : ndarray (N,)
-        Sample times (s).
-    channels : dict of str -> ndarray (N,)
-        Measured channels (CSV names, SI units), NaN = invalid.
-    truth : dict of str -> ndarray (N,)
-        The same channels without sensor models (empty for a record read from a file).
-    meta : dict
-        ``kind``, ``device``, ``his_pressure_bar``, ``vehicle``, ``height_m``, ``free_from_s``
-        (start of the free decay), ``seed``, ``dt_s``, ``source``.
-    """
-
-    t: np.ndarray
-    channels: dict
-    truth: dict = field(default_factory=dict, repr=False)
-    meta: dict = field(default_factory=dict)
-
-    def to_csv(self, path):
-        """Write the measured channels in the CSV format of docs/estimation.md."""
-        from his.sensors.csvfmt import write_measurement_csv
-        return write_measurement_csv(path, self.t, self.channels, self.meta)
-
-    def to_bag(self, path, overwrite=False):
-        """Write the measured channels as a bag (:func:`his.identify.records.write_bag`)."""
-        from his.identify.records import write_bag
-        return write_bag(self, path, overwrite=overwrite)
 
 
 def device_system(device, vehicle, pressure_bar=20.0):
@@ -66,8 +42,6 @@ def device_system(device, vehicle, pressure_bar=20.0):
     system or None
         None for ``'none'``.
     """
-    from his.hydraulics import AntiRollBar
-    from his.hydraulics.passive_his import HISParams, ReducedPassiveHIS
     if device == 'none':
         return None
     if device == 'anti_roll_bar':
@@ -85,7 +59,6 @@ def device_system(device, vehicle, pressure_bar=20.0):
 def added_roll_stiffness(device, vehicle, pressure_bar=20.0):
     """The project's static roll stiffness of a device (N m/rad): bar rates, or
     :func:`his.hydraulics.passive_his.roll_stiffness` (docs/hydraulics.md)."""
-    from his.hydraulics.passive_his import roll_stiffness
     system = device_system(device, vehicle, pressure_bar)
     if system is None:
         return 0.0
@@ -95,24 +68,25 @@ def added_roll_stiffness(device, vehicle, pressure_bar=20.0):
 
 
 class _RecordingActuator:
-    """:class:`his.control.studies.HydraulicActuator` that also keeps the circuit pressures."""
+    """:class:`his.sim.suspension.SuspensionCoupling` that also keeps the forces it held
+    and the circuit pressures."""
 
     def __init__(self, car, model, system, dt):
-        from his.control.studies import HydraulicActuator
-        self.inner = HydraulicActuator(car, model, system, dt)
-        self.pressures = []
+        self.inner = SuspensionCoupling(car, model, system, dt)
+        self.pressures, self.f = [], []
 
     def __call__(self, t, x):
         system = self.inner.system
         if hasattr(system, '_full'):
-            q, qd = self.inner.car.body_wheel_state(x)
-            sd = qd[:3] @ self.inner.L - qd[3:]
+            _, sd = self.inner.strut(x)
             self.pressures.append(system._full(self.inner.xh, sd)[0][:2])
-        return self.inner(t, x)
+        f = self.inner(t, x)
+        self.f.append(f)
+        return f
 
     @property
     def forces(self):
-        return np.array(self.inner.f)
+        return np.array(self.f)
 
 
 def true_channels(car, traj, f_act=None, pressures=None):
@@ -131,7 +105,6 @@ def true_channels(car, traj, f_act=None, pressures=None):
     -------
     dict of str -> ndarray (N,)
     """
-    from his.models.car10dof import Q7
     n = len(traj.t)
 
     def full(a, width):
@@ -165,8 +138,6 @@ def true_channels(car, traj, f_act=None, pressures=None):
 
 def _derivatives(car, x, u):
     """State derivatives (N, 24) at states x (N, 24) and kernel input rows u (N, 14)."""
-    from his.models import car10dof_kernel as kernel
-    from his.models.car10dof import CarInputs
     if car.kernel is None:
         return np.array([car.derivatives(0.0, xk, CarInputs(float(uk[0]), float(uk[1]),
                                                              uk[2:6], uk[6:10], uk[10:14]))
@@ -206,11 +177,6 @@ def run_drop(kind='bounce', *, vehicle=None, height=None, device=None, pressure_
     -------
     DropRecord
     """
-    from his.models import build_model
-    from his.params import VehicleParams, load_vehicle
-    from his.scenarios import load_scenario
-    from his.sensors import SensorSet
-    from his.sim.car10dof_sim import simulate
     sc = load_scenario(DROP_SCENARIOS.get(kind, kind))
     if sc.road.get('type') != 'drop':
         raise ParameterError(f'scenario {sc.name}: road type {sc.road.get("type")!r} is not a '

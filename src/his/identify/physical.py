@@ -27,8 +27,11 @@ import dataclasses
 import hashlib
 
 import numpy as np
+import yaml
 
 from his.errors import ParameterError
+from his.models import build_model
+from his.params.schema import LAYOUTS
 
 GRAVITY = 9.80665
 FREE = {
@@ -39,7 +42,7 @@ SIGMA_FLOOR = {'frequency': 0.002, 'zeta': 0.005}   # relative, absolute
 COND_MAX, REL_SE_MAX = 1e3, 0.5
 
 
-def _get(vp, name):
+def param_value(vp, name):
     if name in ('k_s_front', 'c_s_front'):
         return float(vp[name[:3]][0])
     if name in ('k_s_rear', 'c_s_rear'):
@@ -78,7 +81,6 @@ def with_parameters(template, values, total_mass):
 
 def model_of(vp, gravity=True):
     """Linear model of a parameter set with the body's gravity roll term (see module)."""
-    from his.models import build_model
     model = build_model(vp)
     if not gravity:
         return model
@@ -243,7 +245,7 @@ def fit(template, targets, total_mass, free=None, extra=None, bound_factor=3.0):
     names = list(free or FREE[template.layout])
     warnings, undetermined = [], []
     m_u_total = float(np.sum(template['m_u']))
-    x0 = {n: _get(template, n) for n in names}
+    x0 = {n: param_value(template, n) for n in names}
     if 'm_s' in x0:
         x0['m_s'] = float(np.clip(total_mass - m_u_total, 0.5 * total_mass, 0.99 * total_mass))
     for _ in range(len(names)):
@@ -317,9 +319,7 @@ def vehicle_yaml(vp, result, inputs, method, total_mass):
     (input hashes, method, residuals, standard errors, warnings) is in the comments and in
     each fitted parameter's description.
     """
-    import yaml
 
-    from his.params.schema import LAYOUTS
     fields = LAYOUTS[vp.layout][1]
     lines = [f'# Identified from drop tests by his identify physical ({method}).',
              f'# total mass {total_mass:g} kg (given).', '# inputs (sha256):']

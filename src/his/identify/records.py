@@ -8,12 +8,15 @@ segment; a check that fails raises :class:`DataError` naming the channel, or add
 warning that marks the result low-confidence.
 """
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from his.errors import ParameterError
-from his.sensors.csvfmt import CSV_CHANNELS
+from his.bag import BagReader, BagWriter, default_qos
+from his.errors import BagError, ParameterError
+from his.scenarios.export import typestore as store
+from his.sensors.csvfmt import CSV_CHANNELS, read_measurement_csv, write_measurement_csv
 from his.sensors.models import G
 
 MEAS_TOPIC = '/his/suspension_measurement'
@@ -24,17 +27,47 @@ MAX_GAP = 5          # samples: longer runs of invalid samples are an error
 MAX_INVALID = 0.01   # fraction of a channel's samples that may be invalid
 
 
+@dataclass
+class DropRecord:
+    """One drop test: time, measured channels, true channels and what was done.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Sample times (s).
+    channels : dict of str -> ndarray (N,)
+        Measured channels (CSV names, SI units), NaN = invalid.
+    truth : dict of str -> ndarray (N,)
+        The same channels without sensor models (empty for a record read from a file).
+    meta : dict
+        ``kind``, ``device``, ``his_pressure_bar``, ``vehicle``, ``height_m``, ``free_from_s``
+        (start of the free decay), ``seed``, ``dt_s``, ``source``.
+    """
+
+    t: np.ndarray
+    channels: dict
+    truth: dict = field(default_factory=dict, repr=False)
+    meta: dict = field(default_factory=dict)
+
+    def to_csv(self, path):
+        """Write the measured channels in the CSV format of docs/estimation.md."""
+        return write_measurement_csv(path, self.t, self.channels, self.meta)
+
+    def to_bag(self, path, overwrite=False):
+        """Write the measured channels as a bag (:func:`write_bag`)."""
+        return write_bag(self, path, overwrite=overwrite)
+
+
+
 class DataError(ParameterError):
     """A drop record cannot be identified as it is (the message names the channel)."""
 
 
 def load_record(path):
-    """A :class:`his.identify.droptest.DropRecord` from a CSV file or a bag directory."""
-    from his.identify.droptest import DropRecord
+    """A :class:`DropRecord` from a CSV file or a bag directory."""
     path = Path(path)
     if path.is_dir() or path.suffix == '.mcap':
         return read_bag(path)
-    from his.sensors.csvfmt import read_measurement_csv
     t, ch, meta = read_measurement_csv(path)
     meta = dict(meta)
     for key in ('free_from_s', 'height_m', 'dt_s', 'his_pressure_bar'):
@@ -49,7 +82,6 @@ def load_record(path):
 
 
 def _typestore():
-    from his.scenarios.export import _typestore as store
     return store((MEAS_TYPE,))
 
 
@@ -59,8 +91,6 @@ def write_bag(record, path, overwrite=False):
     The sill accelerometers have no field in the message: they are not written (a bag
     drop record is identified from the message's channels). Returns the message count.
     """
-    from his.bag import BagWriter, default_qos
-    from his.errors import BagError
     try:
         store, defs = _typestore()
     except ImportError as exc:
@@ -104,8 +134,6 @@ def write_bag(record, path, overwrite=False):
 
 def read_bag(path):
     """A DropRecord from the SuspensionMeasurement messages of a bag (invalid -> NaN)."""
-    from his.bag import BagReader
-    from his.identify.droptest import DropRecord
     rows, source = [], ''
     with BagReader(path) as reader:
         if MEAS_TOPIC not in reader.topics:

@@ -9,11 +9,13 @@ channel was advertised with: ``ros2msg`` by rosbags' CDR deserialiser, ``protobu
 :mod:`his.live.protobuf`.
 """
 
+import base64
 import json
 import struct
 import time
 
 from his.errors import HisError
+from his.live.protobuf import decoder
 
 SUBPROTOCOLS = ('foxglove.websocket.v1', 'foxglove.sdk.v1')
 OP_MESSAGE_DATA = 0x01
@@ -146,9 +148,7 @@ class FoxgloveClient:
         if ch['schemaEncoding'] == 'ros2msg' and ch['encoding'] == 'cdr':
             return ros2msg_decoder(ch['schemaName'], ch['schema'])
         if ch['schemaEncoding'] == 'protobuf' and ch['encoding'] == 'protobuf':
-            import base64
 
-            from his.live.protobuf import decoder
             return decoder(ch['schemaName'], base64.b64decode(ch['schema']))
         raise HisError(f'{topic}: no decoder for {ch["encoding"]}/{ch["schemaEncoding"]}')
 

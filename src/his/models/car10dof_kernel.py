@@ -6,7 +6,7 @@ Formula (:mod:`his.tyre.magic_formula`). It is compiled with the system C compil
 use into a per-user cache (``$XDG_CACHE_HOME/his`` or ``~/.cache/his``, keyed by the hash of
 the source) and loaded with :mod:`ctypes`. If no compiler is available, or
 ``HIS_NO_C_KERNEL=1`` is set, :func:`load_kernel` returns None and the numpy path is used;
-results agree to round-off (``tests/unit/core/test_car10dof.py``).
+results agree to round-off (``tests/unit/models/test_car10dof.py``).
 
 Entry points (all arrays C-contiguous float64)::
 
@@ -239,9 +239,12 @@ def _source():
 SOURCE, P_SIZE = _source()
 
 
-def pack_params(car):
-    """The parameter vector of a :class:`Car10DOF` in :data:`P_LAYOUT` order."""
-    from his.models.car10dof import GRAVITY, V_MIN_SLIP, V_STOP
+def pack_params(car, gravity, v_min_slip, v_stop):
+    """The parameter vector of a :class:`Car10DOF` in :data:`P_LAYOUT` order.
+
+    ``gravity`` (m/s^2), ``v_min_slip`` and ``v_stop`` (m/s): the model constants of
+    :mod:`his.models.car10dof` (passed in: the model imports this kernel, not back).
+    """
     t = car.tyre
     vals = {
         'wx': car.wheel_x, 'wy': car.wheel_y, 'm_s': car.m_s, 'm_u': car.m_u, 'm_t': car.m_t,
@@ -249,7 +252,7 @@ def pack_params(car):
         'ri': car._roll_yaw_inv.ravel(), 'f_z0': car.f_z0, 'sh_b': car._share_brake,
         'sh_d': car._share_drive, 'ratio': car.steering_ratio, 'h_s': car.h_s,
         'h_cg': car.h_cg, 'h_rc': car.h_rc, 'roll_g': float(car.roll_gravity),
-        'v_min': V_MIN_SLIP, 'v_stop': V_STOP, 'g': GRAVITY, 'rsteer': car.roll_steer_rear,
+        'v_min': v_min_slip, 'v_stop': v_stop, 'g': gravity, 'rsteer': car.roll_steer_rear,
         'tyre': [t.coeffs[k] for k in COEFFICIENTS] + [t.mu_scale],
     }
     out = np.concatenate([np.atleast_1d(np.asarray(vals[k], dtype=float)) for k, _ in P_LAYOUT])

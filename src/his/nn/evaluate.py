@@ -15,14 +15,19 @@ ratios, and the share of samples on which both name the same dominant body mode 
 where the MEM body energy is below 1e-6 J are left out: no mode dominates).
 """
 
+from pathlib import Path
+
 import numpy as np
 
+from his.errors import BagError
 from his.mem import MotionModeEnergy
 from his.mem.modes import mode_index
 from his.models import build_model
 from his.nn import interpret
-from his.nn.data import class_balanced
+from his.nn.halfcar_data import class_balanced
 from his.nn.train import DEFAULTS, make_plane_data, plane_features
+from his.road.profiles import SineRoad
+from his.sim.plant import simulate
 
 THESIS_ACCURACY = {'mean': 0.0026, 'ci95': (-0.042, 0.05)}
 GOAL_CI = 0.025
@@ -32,7 +37,8 @@ VALIDATION_CASES = ('ground_excitation_2hz', 'fishhook_75kmh', 'brake_steer_80km
 BODY = ('body_bounce', 'body_pitch', 'body_roll')
 
 
-def _stats(err):
+def error_stats(err):
+    """Error statistics of the Section 4.8 protocol: n, mean, 95 % interval, RMS, within goal."""
     lo, hi = np.percentile(err, [2.5, 97.5])
     return {'n': int(len(err)), 'mean': float(err.mean()), 'ci95': [float(lo), float(hi)],
             'rms': float(np.sqrt(np.mean(err ** 2))),
@@ -57,7 +63,7 @@ def accuracy(clf, vehicle, n_samples=4000, seed=10_000, segments=192, noise_m=0.
             if share is None:
                 data = make_plane_data(f, [seed, k, j], cfg)
             else:
-                from his.nn.data import simulate_plane
+                from his.nn.halfcar_data import simulate_plane
                 data = simulate_plane(f, np.random.default_rng([seed, k, j]),
                                       n_segments=segments, duration=cfg['duration_s'],
                                       dt=cfg['dt_s'], road_share=share,
@@ -69,7 +75,7 @@ def accuracy(clf, vehicle, n_samples=4000, seed=10_000, segments=192, noise_m=0.
             idx = idx[rng.permutation(len(idx))[:n_samples]]
             r, _ = clf.plane_ratio(plane, data.s[idx], data.s_dot[idx],
                                    s_ddot=data.s_ddot[idx])
-            res[label] = _stats(r - data.ratio[idx])
+            res[label] = error_stats(r - data.ratio[idx])
         out[plane] = res
     return out
 
@@ -111,8 +117,6 @@ def run_case(clf, vehicle, name, dt=1e-3):
         if name != 'ground_excitation_2hz':
             raise ImportError(
                 f'his.scenarios.run_scenario is not available for {name!r}') from None
-        from his.road.profiles import SineRoad
-        from his.sim.plant import simulate
         amp = np.array([0.01, -0.02, 0.01, -0.02])            # eq 4.13: A1 = -0.5 A2 = ...
         run = simulate(build_model(vehicle), SineRoad(amp, 2.0), 5.0, dt)
         t, X, zg = run['t'], run['X'], run['z_g']
@@ -146,7 +150,6 @@ def compare_bag(path, plot_dir=None):
     The two are joined on ``sample_index``; the MEM body ratios are the ModeEnergy energies
     of body bounce, pitch and roll, renormalised as in :func:`mem_body_ratios`.
     """
-    from pathlib import Path
 
     from his.bag.reader import BagReader
     mem, nn, stamp = {}, {}, {}
@@ -161,7 +164,6 @@ def compare_bag(path, plot_dir=None):
                 stamp[k] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
     common = sorted(set(mem) & set(nn))
     if not common:
-        from his.errors import BagError
         raise BagError(f'{path}: no sample has both /his/mode_energy and /his/mode_ratio_nn')
     e = np.array([mem[k] for k in common])
     tot = e.sum(axis=1)
@@ -178,7 +180,6 @@ def compare_bag(path, plot_dir=None):
 
 def plot_case(name, series, summary, out_dir):
     """MEM (a) and NN (b) body ratios side by side, like thesis Figures 4.6-4.13."""
-    from pathlib import Path
 
     import matplotlib
     matplotlib.use('Agg')

@@ -9,15 +9,16 @@ exactly ``pitch_half_car_table4_1`` and ``roll_half_car_table4_1``.
 
 import numpy as np
 
+from his.errors import ParameterError
 from his.models.linear import pitch_half_car, roll_half_car
 from his.nn import interpret
-from his.nn.data import class_balanced, ratio_balanced, simulate_plane
 from his.nn.features import (
     DEFAULT_RATE_TAU_S,
     DEFAULT_SAVGOL,
     SECOND_DERIVATIVE_SAVGOL,
     PlaneFeatures,
 )
+from his.nn.halfcar_data import class_balanced, ratio_balanced, simulate_plane
 from his.nn.network import train_network
 from his.params.vehicle import vehicle_from_mapping
 
@@ -79,7 +80,7 @@ def plane_features(vehicle, kind='joint'):
 
 
 def make_plane_data(features, seed, settings):
-    """Simulate one plane's data set with a seed (see :mod:`his.nn.data`)."""
+    """Simulate one plane's data set with a seed (see :mod:`his.nn.halfcar_data`)."""
     rng = np.random.default_rng(seed)
     return simulate_plane(features, rng, n_segments=settings['segments'],
                           duration=settings['duration_s'], dt=settings['dt_s'],
@@ -109,12 +110,10 @@ def train_model(vehicle, seed=0, settings=None, progress=None):
     """
     cfg = dict(DEFAULTS, **(settings or {}))
     if cfg['targets'] not in TARGETS:
-        from his.errors import ParameterError
         raise ParameterError(f'targets {cfg["targets"]!r} must be one of {TARGETS}')
     if cfg['feature_kind'] != 'fitted':
         cfg['derivatives'] = 1                 # the second derivative enters through the fit
     if cfg['derivatives'] not in (1, 2):
-        from his.errors import ParameterError
         raise ParameterError(f'derivatives {cfg["derivatives"]!r} must be 1 or 2')
     feats = plane_features(vehicle, cfg['feature_kind'])
     planes, stats = {}, {}

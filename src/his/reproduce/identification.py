@@ -12,7 +12,7 @@ import numpy as np
 
 from his.identify.analysis import identify_modal, public
 from his.identify.droptest import run_drop
-from his.identify.physical import _get, fit, merge_modes, model_modes, model_of
+from his.identify.physical import fit, merge_modes, model_modes, model_of, param_value
 from his.identify.rollstiff import table_7_5
 from his.params import load_vehicle
 
@@ -63,7 +63,7 @@ def run(args=None):
             rows.append(_row(f'Table 7.3 {name}', 'estimated', 'undetermined', '', False,
                              'left at the template value'))
             continue
-        v, t = res['values'][name], _get(vp, name)
+        v, t = res['values'][name], param_value(vp, name)
         rows.append(_row(f'Table 7.3 {name} from bounce + roll drops vs truth',
                          'estimated (no truth)', f'{v:.5g} +- {res["standard_errors"][name]:.2g}',
                          f'{100 * (v / t - 1):+.2f} %', abs(v / t - 1) <= 0.05,

@@ -35,7 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from his.errors import HisError, ParameterError
+from his.models import build_model
+from his.params import load_vehicle
+from his.params.vehicle import DEFAULT_VEHICLE
 from his.rig import protocol as proto
+from his.rig.drivers.can import CanRigTransport
 from his.rig.frames import (
     MODE_ACTIVE,
     N_ACTUATORS,
@@ -45,8 +49,21 @@ from his.rig.frames import (
     STATUS_SAFE,
     SensorFrame,
 )
+from his.sim import LinearPlant
 
 FAULT_KINDS = ('loss', 'reorder', 'crc', 'delay', 'link_down')
+
+
+def free_udp_ports(n):
+    """``n`` UDP ports on 127.0.0.1 free right now (bound, read, released), for a local
+    rig link (tests, benches, a fake rig next to the bridge)."""
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    for s in socks:
+        s.bind(('127.0.0.1', 0))
+    ports = [s.getsockname()[1] for s in socks]
+    for s in socks:
+        s.close()
+    return ports
 
 
 @dataclass
@@ -152,10 +169,7 @@ class FakeRig:
     """Actuators + vehicle + fault injection (see the module docstring)."""
 
     def __init__(self, transport, rate_hz=500.0, faults=(), log=None, rig_timeout_s=0.1,
-                 vehicle='suv_table3_2', seed=1):
-        from his.models import build_model
-        from his.params import load_vehicle
-        from his.sim import LinearPlant
+                 vehicle=DEFAULT_VEHICLE, seed=1):
         self.tr = transport
         self.dt = 1.0 / rate_hz
         self.faults = list(faults)
@@ -334,7 +348,7 @@ def main(argv=None):
     ap.add_argument('--log', help='JSON-lines event log file')
     ap.add_argument('--duration', type=float, default=0.0, help='run time (s); 0 = until SIGINT')
     ap.add_argument('--rig-timeout-s', type=float, default=0.1, help="the rig's own watchdog")
-    ap.add_argument('--vehicle', default='suv_table3_2')
+    ap.add_argument('--vehicle', default=DEFAULT_VEHICLE)
     ap.add_argument('--transport', choices=('udp', 'can'), default='udp')
     ap.add_argument('--can-interface', default='udp_multicast')
     ap.add_argument('--can-channel', default=None)
@@ -352,7 +366,6 @@ def main(argv=None):
         if args.transport == 'udp':
             tr = UdpTransport(_addr(args.listen), _addr(args.send_to))
         else:
-            from his.rig.drivers.can import CanRigTransport
             tr = CanRigTransport(args.can_interface, args.can_channel)
         log = open(args.log, 'a') if args.log else None  # noqa: SIM115
         try:

@@ -9,6 +9,7 @@ stamped with the simulated time. Messages are CDR-serialized with rosbags from t
 
 import numpy as np
 
+from his.bag.msgdefs import full_definition, split_definition
 from his.errors import BagError
 
 STATE_TOPIC = '/his/vehicle_state'
@@ -17,10 +18,8 @@ STATE_TYPE = 'his_msgs/msg/VehicleState'
 ENERGY_TYPE = 'his_msgs/msg/ModeEnergy'
 
 
-def _typestore(msgtypes):
+def typestore(msgtypes):
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    from his.bag.msgdefs import full_definition, split_definition
     store = get_typestore(Stores.EMPTY)
     types, defs = {}, {}
     for msgtype in msgtypes:
@@ -56,7 +55,7 @@ def write_run_bag(run, path, overwrite=False):
     from his.bag import BagWriter, default_qos
     from his.bag.msgdefs import type_description_hash
     try:
-        store, defs = _typestore((STATE_TYPE, ENERGY_TYPE))
+        store, defs = typestore((STATE_TYPE, ENERGY_TYPE))
     except ImportError as exc:
         raise BagError(f'writing a bag offline needs rosbags: {exc}') from None
     T = store.types

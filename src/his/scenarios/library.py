@@ -17,7 +17,7 @@ A scenario file holds (SI units, units in the key names)::
 
 ``road`` is the mapping of :func:`his.road.road_from_config` (``speed_mps`` is filled in
 from the scenario speed; an ISO 8608 road's ``length_m`` defaults to the distance the car
-covers plus 20 m). ``driver`` is the mapping of :func:`his.driver.driver_from_config`.
+covers plus 20 m). ``driver`` is the mapping of :func:`his.manoeuvre.driver_from_config`.
 
 Parametrised families are template files with a ``template`` block::
 
@@ -37,6 +37,13 @@ from pathlib import Path
 import numpy as np
 
 from his.errors import ParameterError
+from his.manoeuvre import driver_from_config
+from his.manoeuvre.calibrate import nhtsa_fishhook_amplitude
+from his.models import build_model
+from his.models.car10dof import Car10DOF
+from his.params import VehicleParams, load_vehicle
+from his.params.vehicle import DEFAULT_VEHICLE
+from his.road import road_from_config
 from his.yamlio import load_yaml, number
 
 DATA_DIR = Path(__file__).resolve().parent.parent / 'data' / 'scenarios'
@@ -63,7 +70,7 @@ class Scenario:
     road : dict
         Road mapping (``his.road.road_from_config``), speed filled in.
     driver : dict or None
-        Driver mapping (``his.driver.driver_from_config``).
+        Driver mapping (``his.manoeuvre.driver_from_config``).
     mem : dict
         ``alpha_J``, ``beta_J`` of the MEM.
     analysis : dict
@@ -113,10 +120,6 @@ class Scenario:
         -------
         car, road, driver, speed (m/s), duration (s)
         """
-        from his.driver import driver_from_config
-        from his.models import build_model
-        from his.params import VehicleParams, load_vehicle
-        from his.road import road_from_config
         if model not in MODELS:
             raise ParameterError(f'scenario model {model!r} unknown; expected one of {MODELS}')
         vp = vehicle if isinstance(vehicle, VehicleParams) else load_vehicle(
@@ -136,12 +139,10 @@ class Scenario:
                     f'scenario {self.name} has a {self.driver["type"]} driver: it needs '
                     f"model '10dof' (the 7-DOF model has no steering or braking)")
             return linear, road, None, self.speed, duration
-        from his.models.car10dof import Car10DOF
         car = Car10DOF(vp)
         ratio = getattr(car, 'steering_ratio', None)
         driver_cfg = self.driver
         if driver_cfg is not None and driver_cfg.get('amplitude_deg') == 'nhtsa':
-            from his.driver.calibrate import nhtsa_fishhook_amplitude
             driver_cfg = {**driver_cfg,
                           'amplitude_deg': float(np.degrees(nhtsa_fishhook_amplitude(car)))}
         driver = driver_from_config(driver_cfg, speed=self.speed,
@@ -206,7 +207,7 @@ def scenario_from_mapping(doc, origin='<mapping>'):
         raise ParameterError(f'{origin}: mem takes alpha_J and beta_J, got {sorted(mem)}')
     return Scenario(
         name=str(doc['name']), description=str(doc.get('description', '')),
-        source=str(doc.get('source', '')), vehicle=str(doc.get('vehicle', 'suv_table3_2')),
+        source=str(doc.get('source', '')), vehicle=str(doc.get('vehicle', DEFAULT_VEHICLE)),
         speed=_num(doc['speed_kmh'], 'speed_kmh', origin, 0.1, 250.0) / 3.6,
         duration=_num(doc['duration_s'], 'duration_s', origin, 1e-3, 3600.0),
         dt=_num(doc.get('dt_s', 1e-3), 'dt_s', origin, 1e-5, 0.01),

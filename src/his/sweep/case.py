@@ -20,13 +20,19 @@ and :mod:`his` only (no ROS) once the closed loop is in the core (his.sim.closed
 import tempfile
 import time
 import traceback
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from his.models import build_model
+from his.params import load_vehicle
+from his.params.vehicle import DATA_DIR
+from his.sim.closed_loop import closed_loop
 from his.sweep.metrics import response_metrics
-from his.sweep.study import PERTURBATIONS
+from his.sweep.study import PERTURBATIONS, StudyError
+from his.yamlio import load_yaml
 
 SUSPENSION = {'passive': 'spring_damper', 'anti_roll_bar': 'anti_roll_bar',
               'passive_his': 'passive_his', 'active_his': 'spring_damper',
@@ -35,23 +41,15 @@ CONFIG_FILES = {'active_his': 'closed_loop.yaml', 'full_active': 'closed_loop_fu
 
 
 def offline_closed_loop(cfg, duration, actuation, scenario):
-    """The offline closed loop (``closed_loop(cfg, duration, actuation, scenario)``).
-
-    The single adapter of the sweep: issue 12 moves the loop from the plant node package
-    (``his_plant_node.offline``, which imports rclpy through its plant) into the core
-    (``his.sim.closed_loop``); the core one is used when present.
-    """
-    try:
-        from his.sim.closed_loop import closed_loop
-    except ImportError:
-        from his_plant_node.offline import closed_loop
+    """The offline closed loop (:func:`his.sim.closed_loop.closed_loop`): the same core
+    objects the nodes run, called in a loop; the single place the sweep names it."""
     return closed_loop(cfg, duration=duration, actuation=actuation, scenario=scenario)
 
 
 def base_configs(repo):
     """The stack parameter files the architectures run, parsed (read on the client)."""
     repo = Path(repo)
-    return {arch: yaml.safe_load((repo / 'config' / name).read_text())
+    return {arch: load_yaml(repo / 'config' / name, StudyError, 'stack parameter file')
             for arch, name in CONFIG_FILES.items()}
 
 
@@ -67,11 +65,10 @@ def perturbed_vehicle(vehicle, perturbation):
 
 def _vehicle_file(name_or_path, vehicle, directory):
     """Write ``vehicle`` as a parameter file, the units of the file ``name_or_path``."""
-    from his.params.vehicle import DATA_DIR
     path = Path(name_or_path)
     if not path.suffix and not path.exists():
         path = DATA_DIR / f'{name_or_path}.yaml'
-    doc = yaml.safe_load(path.read_text())
+    doc = load_yaml(path, StudyError, 'vehicle parameter file')
     for key, entry in doc['parameters'].items():
         entry['value'] = np.asarray(vehicle[key], float).tolist()
     out = Path(directory) / f'{vehicle.name}.yaml'
@@ -80,7 +77,6 @@ def _vehicle_file(name_or_path, vehicle, directory):
 
 
 def _seeded(scenario, seed):
-    from dataclasses import replace
     if 'seed' not in scenario.road:
         return scenario
     return replace(scenario, road={**scenario.road, 'seed': int(seed)})
@@ -88,7 +84,6 @@ def _seeded(scenario, seed):
 
 def simulate_case(case, cfg):
     """Run one case; returns the closed-loop histories and the vehicle used (the plant's)."""
-    from his.params import load_vehicle
     from his.scenarios import load_scenario
     arch = case['architecture']
     sc = _seeded(load_scenario(case['scenario']), case['seed'])
@@ -114,7 +109,6 @@ def simulate_case(case, cfg):
 
 def case_metrics(run, vehicle, dt):
     """:func:`response_metrics` of a closed-loop run (histories of ``closed_loop``)."""
-    from his.models import build_model
     model = build_model(vehicle)
     q, qd = run['q'], run['q_dot']
     acc = np.gradient(qd[:, 0], dt)                 # body heave acceleration (m/s^2)

@@ -18,6 +18,7 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
+from his.errors import ParameterError
 from his.sweep.engine import read_table
 from his.sweep.study import ARCHITECTURES, METRICS
 
@@ -139,7 +140,6 @@ def scenario_table(rows):
 
 def write_report(out_dir, worst=15):
     """Write the report of a study directory; returns the path of ``report.md``."""
-    from his.errors import ParameterError
     out_dir = Path(out_dir)
     table = read_table(out_dir)
     if table is None:

@@ -27,9 +27,10 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
+import his
 from his.errors import ParameterError
+from his.params import load_vehicle
+from his.yamlio import load_yaml
 
 ARCHITECTURES = ('passive', 'anti_roll_bar', 'passive_his', 'active_his', 'full_active')
 
@@ -133,7 +134,6 @@ def code_version():
     A change of any module or data file of :mod:`his` gives new keys, so a rerun after a code
     change computes the cases again instead of mixing old and new results.
     """
-    import his
     root = Path(his.__file__).parent
     h = hashlib.sha256()
     for path in sorted(root.rglob('*')):
@@ -176,7 +176,6 @@ def _scenarios(doc, origin):
 
 
 def _vehicles(doc, origin):
-    from his.params import load_vehicle
     val = doc.get('vehicles', ['suv_table3_2'])
     if isinstance(val, str):
         val = [val]
@@ -255,8 +254,5 @@ def load_study(path):
     path = Path(path)
     if not path.is_file():
         raise StudyError(f'study file {str(path)!r} not found')
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise StudyError(f'{path}: not valid YAML: {exc}') from None
+    doc = load_yaml(path, StudyError, 'study file')   # strict: his.yamlio
     return study_from_mapping(doc, origin=str(path))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from his.identify.physical import _get, fit, model_modes, model_of
+from his.identify.physical import fit, model_modes, model_of, param_value
 from his.params import load_vehicle
 
 
@@ -28,7 +28,7 @@ def test_full_car_from_exact_modes():
     M = truth['m_s'] + truth['m_u'].sum()
     res = fit(template, exact_targets(truth), M)
     for name, value in res['values'].items():
-        assert value == pytest.approx(_get(truth, name), rel=0.02), name
+        assert value == pytest.approx(param_value(truth, name), rel=0.02), name
     assert all(res['standard_errors'][n] > 0 for n in res['values'])
 
 

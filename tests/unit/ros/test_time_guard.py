@@ -155,8 +155,9 @@ def test_clock_watch_takes_a_step_of_the_node_clock_out():
     """An NTP step of the node's own clock (offset to the steady clock moves at once)."""
     import time
 
-    from his_ros.time_guard import ClockWatch
     from rclpy.clock import ClockType
+
+    from his_ros.time_guard import ClockWatch
 
     class StepClock:
         clock_type = ClockType.SYSTEM_TIME

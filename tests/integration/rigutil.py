@@ -1,0 +1,119 @@
+"""Helpers of the rig bridge integration tests (no tests here): commands, logs, diagnostics,
+and the operator (a node that commands a bridge and reads what it sent).
+
+Ports, processes and bags: :mod:`stackutil` and :func:`his.rig.fake_rig.free_udp_ports`.
+"""
+
+import json
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool, Trigger
+
+from his_msgs.msg import CircuitConfig, RigCommand, ServoCommand
+from his_ros import qos
+
+BAG_TOPICS = ('/his/suspension_measurement=his_msgs/msg/SuspensionMeasurement',
+              '/his/rig/applied_command=his_msgs/msg/RigCommand',
+              '/diagnostics=diagnostic_msgs/msg/DiagnosticArray')
+
+
+def recorder_cmd(bag):
+    topics = '[' + ','.join(BAG_TOPICS) + ']'
+    return ['recorder', '--ros-args', '-r', '__node:=rig_recorder', '-p', f'bag_path:={bag}',
+            '-p', 'overwrite:=true', '-p', 'qos:=lockstep', '-p', f'topics:={topics}']
+
+
+def fake_rig_cmd(listen, send_to, log, faults=(), rate_hz=200.0, extra=()):
+    cmd = [sys.executable, '-m', 'his.rig.fake_rig', '--listen', f'127.0.0.1:{listen}',
+           '--send-to', f'127.0.0.1:{send_to}', '--rate-hz', str(rate_hz), '--log', str(log)]
+    for f in faults:
+        cmd += ['--fault', f]
+    return cmd + list(extra)
+
+
+def read_log(path):
+    return [json.loads(line) for line in open(path) if line.strip()]
+
+
+def stamp_s(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def diag_values(msgs, name='/rig_bridge'):
+    """[(level, message, {key: value})] of one node's statuses in recorded DiagnosticArrays."""
+    out = []
+    for arr in msgs:
+        for st in arr.status:
+            if st.name == name:
+                out.append((st.level, st.message, {kv.key: kv.value for kv in st.values}))
+    return out
+
+
+def wait_for(cond, timeout, step=0.1):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return cond()
+
+
+class Operator:
+    """The operator of a rig bridge named ``bridge``: commands, services, what it sent."""
+
+    def __init__(self, node, bridge):
+        self.name = f'/{bridge}'
+        self.node = node
+        self.applied = None
+        self.diag = {}
+        node.create_subscription(RigCommand, '/his/rig/applied_command', self._on_applied,
+                                 qos.LOCKSTEP_READER)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+        self.cmd = node.create_publisher(RigCommand, '/his/rig/command', 10)
+        self.servo = node.create_publisher(ServoCommand, '/his/servo_command', 10)
+        self.config = node.create_publisher(CircuitConfig, '/his/circuit_config', 10)
+        self.estop_pub = node.create_publisher(Bool, '/his/rig/estop', 10)
+        self.estop_srv = node.create_client(SetBool, f'/{bridge}/estop')
+        self.rearm_srv = node.create_client(Trigger, f'/{bridge}/rearm')
+
+    def _on_applied(self, m):
+        self.applied = m
+
+    def _on_diag(self, arr):
+        for st in arr.status:
+            if st.name == self.name:
+                self.diag = {kv.key: kv.value for kv in st.values}
+
+    def spin_until(self, cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+            if cond():
+                return True
+        return cond()
+
+    def call(self, client, req):
+        assert client.wait_for_service(timeout_sec=20)
+        fut = client.call_async(req)
+        assert self.spin_until(fut.done, 10)
+        return fut.result()
+
+    def state(self):
+        a = self.applied
+        return (a.bridge_state, a.safe_reason) if a is not None else (None, None)
+
+    def wait_state(self, state, timeout=10.0):
+        return self.spin_until(lambda: self.state()[0] == state, timeout)
+
+    def send(self, post=(0, 0, 0, 0), lateral=(0, 0), mode=1, velocity=None):
+        m = RigCommand(mode=mode)
+        m.header.stamp = self.node.get_clock().now().to_msg()
+        if velocity is not None:
+            m.post_velocity = [float(x) for x in velocity]
+        m.post_position = [float(x) for x in post]
+        m.lateral_position = [float(x) for x in lateral]
+        self.cmd.publish(m)
