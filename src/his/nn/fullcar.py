@@ -35,9 +35,6 @@ Data and excitation design: :mod:`his.nn.fullcar_data`.
 """
 
 import hashlib
-import json
-import zipfile
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -48,9 +45,8 @@ from his.mem import MotionModeEnergy
 from his.mem.modes import MODE_NAMES
 from his.models import build_model
 from his.nn.features import make_rate_filter
-from his.nn.modelfile import ModelFileError
+from his.nn.modelfile import ModelFileError, read_npz, write_npz
 from his.nn.network import PlaneNetwork
-from his.yamlio import parse_json
 
 MODES = MODE_NAMES
 FORMAT = 'his-nn-full-car'
@@ -221,10 +217,7 @@ def _digest(arrays):
 def save_fullcar(path, meta, net, A, B, G):
     """Write a full-car model file (``.npz``, JSON meta with the arrays' SHA-256)."""
     arrays = dict(net.arrays('net.'), A=A, B=B, G=G)
-    meta = dict(meta, sha256=_digest(arrays))
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with open(path, 'wb') as fh:
-        np.savez_compressed(fh, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
+    return write_npz(path, dict(meta, sha256=_digest(arrays)), arrays)
 
 
 def load_fullcar(path=None, vehicle=None):
@@ -234,23 +227,8 @@ def load_fullcar(path=None, vehicle=None):
     or version, a checksum mismatch, inconsistent shapes or another vehicle.
     """
     path = Path(DEFAULT_FULLCAR_MODEL if path is None else path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        meta = str(data.pop('meta'))
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-        raise ModelFileError(f'full-car model {path} is unreadable: {exc}') from None
-    meta = parse_json(meta, f'full-car model {path}: meta', ModelFileError)
-    if not isinstance(meta, dict) or meta.get('format') != FORMAT:
-        raise ModelFileError(f'{path} is not a {FORMAT} model file')
-    if meta.get('version') != VERSION:
-        raise ModelFileError(f'{path}: full-car model version {meta.get("version")!r} is not '
-                             f'supported (expected {VERSION}); retrain it')
-    if meta.get('sha256') != _digest(data):
-        raise ModelFileError(f'{path}: array checksum mismatch (the file is corrupt)')
-    if vehicle is not None and meta.get('vehicle_digest') != vehicle.digest():
-        raise ModelFileError(f'{path} was trained for {meta.get("vehicle")!r}, not '
-                             f'{vehicle.name!r}')
+    meta, data = read_npz(path, 'full-car model', FORMAT, VERSION, _digest, vehicle,
+                          'retrain it with `his nn train --full-car`')
     try:
         net = PlaneNetwork.from_arrays(data, 'net.')
         A, B, G = data['A'], data['B'], data['G']

@@ -43,6 +43,64 @@ def _checksum(arrays):
     return h.hexdigest()
 
 
+def write_npz(path, meta, arrays):
+    """Write ``arrays`` (name -> float array) and the JSON ``meta`` as one ``.npz`` file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, 'wb') as fh:
+        np.savez_compressed(fh, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
+    return path
+
+
+def read_npz(path, what, fmt, version, checksum, vehicle=None, retrain='retrain it'):
+    """Read a model ``.npz`` written by :func:`write_npz` and check its header.
+
+    Parameters
+    ----------
+    path : Path
+    what : str
+        The kind of file, for the messages (``'model file'``, ``'full-car model'``).
+    fmt, version : str, int
+        The ``format`` and ``version`` the meta must carry.
+    checksum : callable
+        ``arrays -> hex digest``; must equal the meta's ``sha256``.
+    vehicle : VehicleParams, optional
+        The set the model must have been trained for (its digest must match).
+    retrain : str
+        How to make a matching file, appended to the version and vehicle messages.
+
+    Returns
+    -------
+    meta : dict
+    arrays : dict
+        name -> array.
+
+    Raises
+    ------
+    ModelFileError
+    """
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        meta = str(data.pop('meta'))
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise ModelFileError(f'{what} {path} is corrupt or truncated: {exc}') from None
+    meta = parse_json(meta, f'{what} {path}: meta', ModelFileError)
+    if not isinstance(meta, dict) or meta.get('format') != fmt:
+        raise ModelFileError(f'{path} is not a {fmt} model file')
+    if meta.get('version') != version:
+        raise ModelFileError(f'{path}: {what} version {meta.get("version")!r} is not '
+                             f'supported (expected {version}); {retrain}')
+    if meta.get('sha256') != checksum(data):
+        raise ModelFileError(f'{path}: array checksum mismatch (the file is corrupt)')
+    if vehicle is not None and meta.get('vehicle_digest') != vehicle.digest():
+        raise ModelFileError(
+            f'{path} was trained for vehicle {meta.get("vehicle")!r} '
+            f'(digest {str(meta.get("vehicle_digest"))[:12]}), not for {vehicle.name!r} '
+            f'(digest {vehicle.digest()[:12]}); {retrain}')
+    return meta, data
+
+
 def save_model(path, meta, planes):
     """Write a model file.
 
@@ -60,11 +118,7 @@ def save_model(path, meta, planes):
         arrays.update(net.arrays(f'{name}.'))
         arrays[f'{name}.A'], arrays[f'{name}.B'] = np.asarray(A, float), np.asarray(B, float)
     meta = dict(meta, format=FORMAT, version=VERSION, sha256=_checksum(arrays))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, 'wb') as fh:
-        np.savez_compressed(fh, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
-    return path
+    return write_npz(path, meta, arrays)
 
 
 def load_model(path=None, vehicle=None):
@@ -90,25 +144,8 @@ def load_model(path=None, vehicle=None):
     path = Path(DEFAULT_MODEL if path is None else path)
     if not path.is_file():
         raise ModelFileError(f'model file {path} does not exist (train one with `his nn train`)')
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        meta = str(data.pop('meta'))
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-        raise ModelFileError(f'model file {path} is corrupt or truncated: {exc}') from None
-    meta = parse_json(meta, f'model file {path}: meta', ModelFileError)
-    if not isinstance(meta, dict) or meta.get('format') != FORMAT:
-        raise ModelFileError(f'{path} is not a {FORMAT} model file')
-    if meta.get('version') != VERSION:
-        raise ModelFileError(f'{path}: model file version {meta.get("version")!r} is not '
-                             f'supported (expected {VERSION}); retrain with `his nn train`')
-    if meta.get('sha256') != _checksum(data):
-        raise ModelFileError(f'{path}: array checksum mismatch (the file is corrupt)')
-    if vehicle is not None and meta.get('vehicle_digest') != vehicle.digest():
-        raise ModelFileError(
-            f'{path} was trained for vehicle {meta.get("vehicle")!r} '
-            f'(digest {str(meta.get("vehicle_digest"))[:12]}), not for {vehicle.name!r} '
-            f'(digest {vehicle.digest()[:12]}); retrain with `his nn train --params ...`')
+    meta, data = read_npz(path, 'model file', FORMAT, VERSION, _checksum, vehicle,
+                          'retrain with `his nn train --params ...`')
     try:
         planes = {}
         for name in PLANES:

@@ -130,7 +130,7 @@ def test_model_file_round_trip_and_rejection(tmp_path, feats, suv):
     with pytest.raises(ModelFileError, match='version'):
         F.load_fullcar(old)
     path.write_bytes(path.read_bytes()[:100])
-    with pytest.raises(ModelFileError, match='unreadable'):
+    with pytest.raises(ModelFileError, match='corrupt or truncated'):
         F.load_fullcar(path)
 
 

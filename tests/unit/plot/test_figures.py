@@ -109,7 +109,7 @@ def test_analyze_nn_figure_legend_does_not_cover_the_traces(tmp_path, monkeypatc
     """``his analyze``'s NN ratio figure: NN and MEM traces fill 0..1, legend beside."""
     from types import SimpleNamespace
 
-    from his.analyze import figures
+    from his.analyze import analysis_figures as figures
     t, energy, ratio = _synthetic()
     states = SimpleNamespace(t=t, index=np.arange(len(t)))
     result = SimpleNamespace(energy=energy, ratio=ratio)
