@@ -71,6 +71,12 @@ def launch_and_read(stack, bag, env, duration_s, timeout=300):
     return read_bag(bag), proc.stdout + proc.stderr
 
 
+# How long a test waits for a node process to come up and match its topics: a Python node
+# imports numpy, rclpy and the core, which took over 20 s with the load average at 25 on
+# the 2-core CI machine. A test waits only as long as the node needs.
+STARTUP_S = 90.0
+
+
 def start_node(argv, env, log):
     """Start a node process; its output goes to the file ``log`` (a full pipe would stall
     it). The process gets a ``log`` attribute for :func:`stop_node`."""

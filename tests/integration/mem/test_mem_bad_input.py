@@ -5,8 +5,6 @@ and the next good message must give exactly the offline MEM result.
 """
 
 import math
-import signal
-import subprocess
 
 import numpy as np
 import pytest
@@ -14,7 +12,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import serialize_message
-from stackutil import spin_until, vehicle_state
+from stackutil import STARTUP_S, spin_until, start_node, stop_node, vehicle_state
 
 from his.mem import MotionModeEnergy
 from his.models import build_model
@@ -24,18 +22,11 @@ from his_ros import qos
 
 
 @pytest.fixture()
-def mem_process(in_domain):
-    proc = subprocess.Popen(
-        ['mem_node', '--ros-args', '-r', '__node:=mem_bad', '-p', 'max_age_s:=1.0',
-         '-p', 'qos:=lockstep'], env=in_domain, stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
+def mem_process(in_domain, tmp_path):
+    proc = start_node(['mem_node', '--ros-args', '-r', '__node:=mem_bad', '-p', 'max_age_s:=5.0',
+                       '-p', 'qos:=lockstep'], in_domain, tmp_path / 'mem_bad.log')
     yield proc
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    stop_node(proc)
 
 
 def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
@@ -53,8 +44,9 @@ def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
                     diag['level'] = st.level
                     diag.update({kv.key: kv.value for kv in st.values})
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 20), \
-            'mem_node did not subscribe'
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0
+                          and node.count_publishers('/his/mode_energy') > 0, STARTUP_S), \
+            'mem_node did not match /his/vehicle_state and /his/mode_energy'
         rng = np.random.default_rng(7)
         now = node.get_clock().now().nanoseconds
         good0 = vehicle_state(0, now, rng)
@@ -62,7 +54,7 @@ def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
         nan.q[2] = math.nan
         inf = vehicle_state(2, now + 2_000_000, rng)
         inf.z_g[1] = math.inf
-        stale = vehicle_state(3, now - 10_000_000_000, rng)          # 10 s old, max_age_s = 1
+        stale = vehicle_state(3, now - 60_000_000_000, rng)          # 60 s old, max_age_s = 5
         good4 = vehicle_state(4, now + 4_000_000, rng)
         older = vehicle_state(5, now + 3_000_000, rng)               # older than sample 4
         good6 = vehicle_state(6, now + 6_000_000, rng)
@@ -72,7 +64,7 @@ def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
         raw = serialize_message(good6)
         pub.publish(raw[:20])
         pub.publish(good6)
-        assert spin_until(node, lambda: 6 in got, 20), \
+        assert spin_until(node, lambda: 6 in got, 60), \
             f'no output for the last good state: {got.keys()}'
         assert sorted(got) == [0, 4, 6]
         mem = MotionModeEnergy(build_model(load_vehicle('suv_table3_2')))
@@ -81,7 +73,7 @@ def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
             np.testing.assert_allclose(got[msg.sample_index].energy, ref.energy[0], rtol=1e-12,
                                        atol=1e-12)
             assert got[msg.sample_index].dominant_mode == ref.dominant[0]
-        assert spin_until(node, lambda: diag.get('dropped_out_of_order') == '1', 5), diag
+        assert spin_until(node, lambda: diag.get('dropped_out_of_order') == '1', 30), diag
         assert diag['dropped_non_finite'] == '2'
         assert diag['dropped_stale'] == '1'
         assert diag['dropped_corrupt'] == '1'
@@ -90,13 +82,11 @@ def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
 
         # a best-effort publisher cannot feed mem's reliable subscription: diagnosed, not silent
         node.create_publisher(VehicleState, '/his/vehicle_state', qos_profile_sensor_data)
-        assert spin_until(node, lambda: int(diag.get('qos_incompatible', '0')) >= 1, 15), diag
+        assert spin_until(node, lambda: int(diag.get('qos_incompatible', '0')) >= 1, 30), diag
         assert mem_process.poll() is None
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    mem_process.send_signal(signal.SIGINT)
-    code = mem_process.wait(timeout=10)
-    log = mem_process.stdout.read()
+    code, log = stop_node(mem_process)
     print(log[-3000:])
     assert code == 0, log[-3000:]

@@ -7,8 +7,6 @@ while channels are missing, and the bad channels counted on /diagnostics.
 
 import contextlib
 import math
-import signal
-import subprocess
 import time
 
 import numpy as np
@@ -16,6 +14,7 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import serialize_message
+from stackutil import STARTUP_S, spin_until, start_node, stop_node
 
 from his.models import build_model
 from his.nn.classifier import ModeRatioClassifier, StreamingEstimator
@@ -30,23 +29,11 @@ N = 400
 
 
 @pytest.fixture()
-def nn_process(in_domain):
-    proc = subprocess.Popen(['nn_node', '--ros-args', '-r', '__node:=nn_test'], env=in_domain,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def nn_process(in_domain, tmp_path):
+    proc = start_node(['nn_node', '--ros-args', '-r', '__node:=nn_test'], in_domain,
+                      tmp_path / 'nn_test.log')
     yield proc
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-
-
-def _spin_until(node, cond, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not cond():
-        rclpy.spin_once(node, timeout_sec=0.05)
-    return cond()
+    stop_node(proc)
 
 
 def _tester(node, nn_name):
@@ -63,19 +50,19 @@ def _tester(node, nn_name):
             if st.name == nn_name:
                 diag.update({kv.key: kv.value for kv in st.values})
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-    assert _spin_until(node, lambda: pub.get_subscription_count() > 0, 20), \
-        'nn_node did not subscribe'
+    assert spin_until(node, lambda: pub.get_subscription_count() > 0
+                      and node.count_publishers('/his/mode_ratio_nn') > 0, STARTUP_S), \
+        'nn_node did not match /his/suspension_measurement and /his/mode_ratio_nn'
     return pub, got, diag
 
 
 @contextlib.contextmanager
-def _nn_session(in_domain, name, params):
+def _nn_session(in_domain, name, params, log_dir):
     """An nn_node process named ``name`` with ``-p`` params, and a tester node (see
     :func:`_tester`); on exit the node must stop cleanly on SIGINT (exit 0)."""
     args = [a for p in params for a in ('-p', p)]
-    proc = subprocess.Popen(['nn_node', '--ros-args', '-r', f'__node:={name}', *args],
-                            env=in_domain, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    proc = start_node(['nn_node', '--ros-args', '-r', f'__node:={name}', *args], in_domain,
+                      log_dir / f'{name}.log')
     rclpy.init()
     node = rclpy.create_node(f'{name}_tester')
     try:
@@ -83,13 +70,8 @@ def _nn_session(in_domain, name, params):
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        proc.send_signal(signal.SIGINT)
-        try:
-            code = proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            raise
-    assert code == 0, proc.stdout.read()[-3000:]
+        code, log = stop_node(proc)
+    assert code == 0, log[-3000:]
 
 
 def _samples():
@@ -129,7 +111,7 @@ def test_nn_node_with_invalid_channels(nn_process):
             pub.publish(m)
             if k % 50 == 0:
                 rclpy.spin_once(node, timeout_sec=0.0)
-        assert _spin_until(node, lambda: len(got) == N, 30), f'got {len(got)} of {N}'
+        assert spin_until(node, lambda: len(got) == N, 90), f'got {len(got)} of {N}'
         est = StreamingEstimator(ModeRatioClassifier(vehicle=vehicle))
         for k in range(N):
             ref = est.step((t0 + k * 1_000_000) * 1e-9, np.asarray(msgs[k].deflection),
@@ -146,7 +128,7 @@ def test_nn_node_with_invalid_channels(nn_process):
         assert conf[300:320].max() == 0.0                 # nothing usable
         assert conf[150:250].max() <= 0.75 + 1e-12        # 3 of 4 channels
         assert not got[200].deflection_used[3]            # NaN channel not used
-        assert _spin_until(node, lambda: diag.get('published') == str(N), 10), diag
+        assert spin_until(node, lambda: diag.get('published') == str(N), 30), diag
         assert diag['invalid_FR'] == '120'                # 100 flagged + 20 all-missing
         assert diag['invalid_RR'] == '21'                 # NaN + 20 all-missing
         assert diag['dropped_corrupt'] == '1'
@@ -157,20 +139,18 @@ def test_nn_node_with_invalid_channels(nn_process):
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    nn_process.send_signal(signal.SIGINT)
-    code = nn_process.wait(timeout=10)
-    log = nn_process.stdout.read()
+    code, log = stop_node(nn_process)
     assert code == 0, log[-3000:]
 
 
-def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
+def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain, tmp_path):
     """max_age_s against the node clock (wall time here, no sim time): a measurement stamped
-    10 s ago is dropped and counted, never estimated; a jump of the sample index is counted
+    60 s ago is dropped and counted, never estimated; a jump of the sample index is counted
     as a gap and the estimate goes on."""
-    with _nn_session(in_domain, 'nn_stale', ['max_age_s:=0.5']) as (node, pub, got, diag,
+    with _nn_session(in_domain, 'nn_stale', ['max_age_s:=5.0'], tmp_path) as (node, pub, got, diag,
                                                                      proc):
         now = time.time_ns()
-        old = now - 10_000_000_000
+        old = now - 60_000_000_000      # max_age_s 5: stale however busy the machine
         sent = []
         for k in range(60):
             m = SuspensionMeasurement()
@@ -182,9 +162,9 @@ def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
             pub.publish(m)
             if not stale:
                 sent.append(m.sample_index)
-        assert _spin_until(node, lambda: len(got) == len(sent), 20), (len(got), len(sent))
+        assert spin_until(node, lambda: len(got) == len(sent), 60), (len(got), len(sent))
         assert sorted(got) == sent                           # none of the stale ones
-        assert _spin_until(node, lambda: diag.get('published') == str(len(sent)), 10), diag
+        assert spin_until(node, lambda: diag.get('published') == str(len(sent)), 30), diag
         assert diag['dropped_stale'] == '5'
         # 19 -> 25 (the stale ones are not seen) and 39 -> 45
         assert diag['sample_gaps'] == '2'
@@ -193,7 +173,7 @@ def test_nn_node_drops_stale_measurements_and_counts_gaps(in_domain):
         assert proc.poll() is None, 'nn_node died'
 
 
-def test_nn_node_full_car_output(in_domain):
+def test_nn_node_full_car_output(in_domain, tmp_path):
     """full_car: all seven ratios from deflections and hub accelerations on their own topic,
     equal to the offline FullCarStreamingEstimator on the same samples; an invalid hub
     accelerometer holds the estimate (confidence 0, counted), never NaN ratios."""
@@ -207,7 +187,8 @@ def test_nn_node_full_car_output(in_domain):
     acc = run['X_dot'][:, model.n + model.n_body:]
     hub_ok = np.ones((N, 4), bool)
     hub_ok[250:260, 1] = False                        # FR hub accelerometer out
-    with _nn_session(in_domain, 'nn_full', ['full_car:=true']) as (node, pub, got, diag, proc):
+    with _nn_session(in_domain, 'nn_full', ['full_car:=true'], tmp_path) as (node, pub, got,
+                                                                         diag, proc):
         full = {}
         node.create_subscription(ModeRatioFullEstimate, '/his/mode_ratio_full_nn',
                                  lambda m: full.__setitem__(m.sample_index, m),
@@ -224,7 +205,7 @@ def test_nn_node_full_car_output(in_domain):
             pub.publish(m)
             if k % 50 == 0:
                 rclpy.spin_once(node, timeout_sec=0.0)
-        assert _spin_until(node, lambda: len(full) == N and len(got) == N, 30), \
+        assert spin_until(node, lambda: len(full) == N and len(got) == N, 90), \
             (len(full), len(got))
         est = FullCarStreamingEstimator(FullCarClassifier(vehicle=vehicle))
         ones = np.ones(4, bool)
@@ -237,5 +218,5 @@ def test_nn_node_full_car_output(in_domain):
             assert out.held == ref['held'] == (not hub_ok[k].all())
             assert out.dominant_mode == int(np.argmax(ref['ratios']))
         assert all(full[k].confidence == 0.0 for k in range(250, 260))
-        assert _spin_until(node, lambda: diag.get('full_car_held') == '10', 10), diag
+        assert spin_until(node, lambda: diag.get('full_car_held') == '10', 30), diag
         assert proc.poll() is None, 'nn_node died'
