@@ -161,7 +161,8 @@ def test_commands_transitions_and_failsafe(nodes):
             return c is not None and c.config == CircuitConfig.ROLL and \
                 c.phase == CircuitConfig.PHASE_ACTIVE
         assert f.run_until(in_roll, 60), (f.configs[-1].faults if f.configs else 'no config',
-                                          len(f.status), len(f.cmds))
+                                          len(f.status), len(f.cmds),
+                                          procs['supervisor'].log.read_text()[-2000:])
         # the switch into ROLL was published as a transition (transient local: all events);
         # it travels on its own topic, so on a loaded machine it may arrive after the config
         def switched_to_roll():
