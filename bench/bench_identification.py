@@ -23,7 +23,7 @@ import numpy as np
 
 from his.identify.analysis import identify_modal, public
 from his.identify.droptest import run_drop
-from his.identify.physical import _get, fit, merge_modes, model_modes, model_of
+from his.identify.physical import fit, merge_modes, model_modes, model_of, param_value
 from his.identify.rollstiff import table_7_5
 from his.params import load_vehicle
 
@@ -54,7 +54,7 @@ def bench_vehicle(vp, his=False):
     tmpl = vp.with_values(k_s=vp['k_s'] * 0.8, c_s=vp['c_s'] * 1.2, I_xx=vp['I_xx'] * 0.8,
                           I_yy=vp['I_yy'] * 1.2)
     res = fit(tmpl, merge_modes(list(modal.values())), M)
-    phys = {n: 100 * (v / _get(vp, n) - 1) for n, v in res['values'].items()}
+    phys = {n: 100 * (v / param_value(vp, n) - 1) for n, v in res['values'].items()}
     by = {'anti_roll_bar': [public(identify_modal([run_drop('roll', vehicle=vp,
                                                              device='anti_roll_bar')]))]}
     if his:

@@ -26,11 +26,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from his.hydraulics.actuator import DEFAULT_AREA_M2, strut_rates
+from his.hydraulics.pressure_unit import PressureLimits
 from his.models import build_model
 from his.params import load_vehicle
 from his.params.vehicle import DATA_DIR
 from his.sim.closed_loop import closed_loop
-from his.sweep.metrics import response_metrics
+from his.sweep.metrics import response_metrics, servo_flow_metrics
 from his.sweep.study import PERTURBATIONS, StudyError
 from his.yamlio import load_yaml
 
@@ -114,7 +116,14 @@ def case_metrics(run, vehicle, dt):
     acc = np.gradient(qd[:, 0], dt)                 # body heave acceleration (m/s^2)
     defl = model.corner_deflection(q)
     power = np.sum(run['f_servo'] * model.corner_deflection(qd), axis=1)
-    return response_metrics(dt, q, acc, run['fz'], defl, power, run['config'])
+    out = response_metrics(dt, q, acc, run['fz'], defl, power, run['config'])
+    # the servo's flow demand: ActuatorModel's default cylinder and valve rating (the ones
+    # the closed loop builds); for the unactuated architectures the configuration the
+    # supervisor selected, as the time_<config> columns
+    out.update(servo_flow_metrics(dt, strut_rates(model.L, qd), run['config'],
+                                  DEFAULT_AREA_M2, PressureLimits().flow_max, run['dp'],
+                                  run['pressure']))
+    return out
 
 
 def run_case(task):

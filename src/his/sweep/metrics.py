@@ -7,6 +7,7 @@ of the offline closed loop), so the two tables mean the same thing.
 import numpy as np
 
 from his.control.supervisor import CONFIGS as CONFIG_NAMES  # CircuitConfig index order
+from his.hydraulics.valves import sign_pattern
 
 
 def response_metrics(dt, q, acc, fz, defl, power=None, config=None):
@@ -59,4 +60,56 @@ def response_metrics(dt, q, acc, fz, defl, power=None, config=None):
         counts = np.bincount(np.asarray(config, int), minlength=len(CONFIG_NAMES))
     for name, c in zip(CONFIG_NAMES, counts, strict=True):
         out[f'time_{name}'] = float(c * dt)
+    return out
+
+
+def servo_flow_metrics(dt, strut_rate, config, area, flow_max, dp=None, pressure=None):
+    """How far the strut motion asks the servo valve for more than its rated flow.
+
+    In an active configuration the four cylinders are on the servo valve in the
+    configuration's sign pattern; to hold any load pressure the valve must pass the flow
+    the moving cylinders displace, ``q_load = a pattern . s_dot``
+    (:meth:`his.hydraulics.pressure_unit.PressureControlUnit.derivatives_with_flow`).
+    Above the rated flow the load volume is compressed and the cylinders lock in the
+    pattern until the relief pressure, whatever the command. The pattern is the
+    configuration's (the valves' ramp through a switch is not resolved).
+
+    Parameters
+    ----------
+    dt : float
+        Sample time (s).
+    strut_rate : array_like, shape (N, 4)
+        Strut deflection rates ``s_dot`` (m/s), FL, FR, RL, RR.
+    config : array_like of int, shape (N,)
+        Valve configuration index of each sample (CONFIG_NAMES).
+    area : float or array_like, shape (4,)
+        Effective cylinder area (m^2).
+    flow_max : float
+        Rated servo-valve flow (m^3/s).
+    dp, pressure : array_like, shape (N,), optional
+        Load pressure of the servo and the commanded pressure (Pa).
+
+    Returns
+    -------
+    dict
+        ``flow_demand_peak`` (-): the largest ``|q_load| / flow_max`` in an active
+        configuration (0 when none is engaged); ``time_flow_saturated`` (s): time in an
+        active configuration with ``|q_load| > flow_max``; ``servo_pressure_peak`` and
+        ``command_pressure_peak`` (Pa), the largest ``|dp|`` and ``|pressure|`` (NaN when
+        not given).
+    """
+    sd = np.asarray(strut_rate, float)
+    cfg = np.asarray(config, int)
+    if sd.ndim != 2 or sd.shape[1] != 4 or cfg.shape != (sd.shape[0],):
+        raise ValueError(f'strut_rate {sd.shape} and config {cfg.shape}: expected (N, 4) '
+                         'and (N,)')
+    patterns = np.array([sign_pattern(name) for name in CONFIG_NAMES])      # (6, 4)
+    q_load = np.sum(np.broadcast_to(np.asarray(area, float), (4,)) * patterns[cfg] * sd,
+                    axis=1)
+    demand = np.abs(q_load) / float(flow_max)
+    active = np.any(patterns[cfg] != 0, axis=1)
+    out = {'flow_demand_peak': float(np.max(demand[active])) if active.any() else 0.0,
+           'time_flow_saturated': float(np.count_nonzero(active & (demand > 1.0)) * dt)}
+    for key, x in (('servo_pressure_peak', dp), ('command_pressure_peak', pressure)):
+        out[key] = float(np.max(np.abs(x))) if x is not None and len(x) else float('nan')
     return out

@@ -73,6 +73,11 @@ METRICS = {
     'time_roll': ('time in the roll configuration', 's'),
     'time_articulation': ('time in the articulation configuration', 's'),
     'time_locked': ('time in the locked configuration', 's'),
+    'flow_demand_peak': ('peak strut flow demand on the servo valve / its rated flow', '-'),
+    'time_flow_saturated': ('time in an active configuration above the rated valve flow',
+                            's'),
+    'servo_pressure_peak': ('peak servo load pressure', 'Pa'),
+    'command_pressure_peak': ('peak commanded servo pressure', 'Pa'),
 }
 
 TOP_KEYS = {'name', 'description', 'duration_s', 'dt_s', 'vehicles', 'scenarios',

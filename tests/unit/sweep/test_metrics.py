@@ -41,3 +41,25 @@ def test_perturbed_vehicle_scales_the_plant_car_only():
     np.testing.assert_allclose(p['k_s'], 0.9 * np.asarray(v['k_s']))
     np.testing.assert_allclose(p['c_s'], v['c_s'])
     assert perturbed_vehicle(v, {}) is v
+
+
+def test_servo_flow_demand_against_the_pattern_flow():
+    from his.sweep.metrics import servo_flow_metrics
+    dt, n, a, qmax = 1e-3, 1000, 2e-3, 6e-4
+    sd = np.zeros((n, 4))
+    sd[:, :2] = 0.1          # front struts extend at 0.1 m/s, rear at rest
+    config = np.r_[np.zeros(200, int), np.full(300, 2), np.full(500, 3)]   # passive/pitch/roll
+    dp = np.linspace(0, 5e6, n)
+    m = servo_flow_metrics(dt, sd, config, a, qmax, dp=dp, pressure=0.5 * dp)
+    # pitch (1, 1, -1, -1): q = a (0.1 + 0.1) = 4e-4 m^3/s; roll (1, -1, 1, -1): q = 0;
+    # passive: the servo is isolated and asks for nothing
+    assert m['flow_demand_peak'] == pytest.approx(4e-4 / qmax)
+    assert m['time_flow_saturated'] == 0.0
+    assert m['servo_pressure_peak'] == 5e6 and m['command_pressure_peak'] == 2.5e6
+    m = servo_flow_metrics(dt, 2 * sd, config, a, qmax)           # 8e-4 > 6e-4 in pitch
+    assert m['flow_demand_peak'] == pytest.approx(8e-4 / qmax)
+    assert m['time_flow_saturated'] == pytest.approx(300 * dt)
+    assert np.isnan(m['servo_pressure_peak'])
+    assert servo_flow_metrics(dt, 10 * sd, np.zeros(n, int), a, qmax)['flow_demand_peak'] == 0
+    with pytest.raises(ValueError, match='strut_rate'):
+        servo_flow_metrics(dt, sd[:, :3], config, a, qmax)
