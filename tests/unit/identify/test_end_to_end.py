@@ -5,8 +5,12 @@ design` like the true file does.
 The unseen vehicle is the SUV with its springs 10 % stiffer, dampers 10 % softer and
 pitch inertia 10 % larger;
 the template handed to the identification is the shipped SUV. Ideal sensors keep the
-run deterministic and short (noise is the benchmark's subject). Slow: the H-infinity
-design solves an SDP (minutes on a loaded machine).
+run deterministic (noise is the benchmark's subject), and the drops are 3 s (the body
+modes, 1.2-1.6 Hz, decay within it). The NN step is the smallest training run of the core
+(:func:`his.nn.train.train_model` with 8 segments of 2 s, 2 epochs, the function
+``his nn train`` calls): what the identified file changes there is the two half-car
+planes it trains on, compared with the true file's. The H-infinity
+design (two SDPs) is the slowest part left.
 """
 
 import json
@@ -38,7 +42,7 @@ def files(tmp_path_factory):
                                        [], 'truth', 0.0))
     modal = []
     for k in ('bounce', 'roll', 'pitch'):
-        res = public(identify_modal([run_drop(k, vehicle=truth,
+        res = public(identify_modal([run_drop(k, vehicle=truth, duration=3.0,
                                               sensors=SensorSet(ideal=True))]))
         p = d / f'{k}.json'
         p.write_text(json.dumps(res, default=str))
@@ -72,11 +76,35 @@ def test_modes_of_identified_and_true_files_agree(files, capsys):
         assert i[name]['damping_ratio'] == pytest.approx(t[name]['damping_ratio'], abs=0.01)
 
 
-def test_nn_training_runs_on_the_identified_file(files):
-    _, ident, d = files
-    assert main(['nn', 'train', '--params', str(ident), '--epochs', '1', '--quiet',
-                 '--out', str(d / 'nn.npz')]) == 0
-    assert (d / 'nn.npz').exists()
+#: The smallest training run: enough samples for both planes, seconds of CPU.
+NN_SMALL = {'segments': 8, 'duration_s': 2.0, 'epochs': 2, 'per_bin': 100}
+
+
+def _plane_modes(vehicle):
+    """Undamped natural frequencies (Hz) of the NN's two half-car planes of a full car."""
+    from his.models import build_model
+    from his.nn.train import half_cars
+    out = []
+    for half in half_cars(vehicle):
+        model = build_model(half)
+        w2 = np.linalg.eigvals(np.linalg.solve(model.M, model.K)).real
+        out.append(np.sort(np.sqrt(w2)) / (2 * np.pi))
+    return out
+
+
+def test_nn_training_on_the_identified_file(files):
+    from his.nn.train import train_model
+    truth, ident, _ = files
+    a, b = load_vehicle(truth), load_vehicle(ident)
+    meta, planes = train_model(b, seed=0, settings=NN_SMALL)
+    assert meta['vehicle_digest'] == b.digest() != a.digest()
+    for plane in ('pitch', 'roll'):
+        net = planes[plane][0]
+        assert net.w_hidden.shape[0] > 0 and np.all(np.isfinite(net.w_hidden)), plane
+    # what the identified file changes in the NN: the pitch and roll half cars it trains
+    # on; their natural frequencies within the 1 % modal target of the true file's
+    for fb, fa in zip(_plane_modes(b), _plane_modes(a), strict=True):
+        np.testing.assert_allclose(fb, fa, rtol=0.01)
 
 
 def test_control_design_of_identified_and_true_files_agree(files, capsys):
