@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from his.hydraulics.actuator import DEFAULT_AREA_M2, strut_rates
+from his.hydraulics.actuator import DEFAULT_AREA_M2
 from his.hydraulics.pressure_unit import PressureLimits
 from his.models import build_model
 from his.params import load_vehicle
@@ -115,12 +115,13 @@ def case_metrics(run, vehicle, dt):
     q, qd = run['q'], run['q_dot']
     acc = np.gradient(qd[:, 0], dt)                 # body heave acceleration (m/s^2)
     defl = model.corner_deflection(q)
-    power = np.sum(run['f_servo'] * model.corner_deflection(qd), axis=1)
+    s_dot = model.corner_deflection(qd)             # strut rates (N, 4) [m/s]
+    power = np.sum(run['f_servo'] * s_dot, axis=1)
     out = response_metrics(dt, q, acc, run['fz'], defl, power, run['config'])
     # the servo's flow demand: ActuatorModel's default cylinder and valve rating (the ones
     # the closed loop builds); for the unactuated architectures the configuration the
     # supervisor selected, as the time_<config> columns
-    out.update(servo_flow_metrics(dt, strut_rates(model.L, qd), run['config'],
+    out.update(servo_flow_metrics(dt, s_dot, run['config'],
                                   DEFAULT_AREA_M2, PressureLimits().flow_max, run['dp'],
                                   run['pressure']))
     return out

@@ -4,6 +4,10 @@ A ``dask scheduler`` and two ``dask worker`` processes (the distributed CLIs, as
 cluster), then ``his sweep STUDY --scheduler tcp://...`` as a third process. Once the first
 rows are in the table, one worker is killed (SIGKILL). Dask reruns its cases on the other
 worker: every case is in the table exactly once and none failed.
+
+Behaviour, not timing: every wait ends as soon as a process it waits on has died (with
+that process's log), and the time limits are only there to end a hung run; the processes
+run at the machine's normal priority, so other load slows them but does not starve them.
 """
 
 import os
@@ -16,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]     # tests/integration/sweep/<this>
 
 
 def _env():
@@ -29,21 +33,27 @@ def _env():
 
 
 def _start(args, log):
-    return subprocess.Popen(['nice', '-n', '10', sys.executable, '-m', *args],
+    return subprocess.Popen([sys.executable, '-m', *args],
                             stdout=log, stderr=subprocess.STDOUT, env=_env(), cwd=REPO,
                             start_new_session=True)
 
 
-def _wait_for(pred, timeout, what):
+def _wait_for(pred, timeout, what, alive=None):
+    """Poll ``pred``; fail at once if a process of ``alive`` (name -> (Popen, log path))
+    has exited, else after ``timeout`` s (a hung run)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if pred():
             return
+        for name, (proc, log) in (alive or {}).items():
+            if proc.poll() is not None:
+                raise AssertionError(f'{name} exited with {proc.returncode} while waiting '
+                                     f'for {what}:\n{Path(log).read_text()[-3000:]}')
         time.sleep(0.2)
     raise AssertionError(f'timed out after {timeout} s waiting for {what}')
 
 
-@pytest.mark.timeout(500)
+@pytest.mark.timeout(1500)
 def test_worker_killed_mid_study_loses_and_duplicates_nothing(tmp_path):
     from his.sweep.engine import read_table
     study = tmp_path / 'study.yaml'
@@ -60,9 +70,11 @@ def test_worker_killed_mid_study_loses_and_duplicates_nothing(tmp_path):
         procs['scheduler'] = _start(['distributed.cli.dask_scheduler', '--host', '127.0.0.1',
                                      '--port', '0', '--dashboard-address', ':0',
                                      '--scheduler-file', str(sfile)], logs['scheduler'])
-        _wait_for(sfile.exists, 60, 'the scheduler file')
-        time.sleep(0.5)
-        address = re.search(r'"address": "([^"]+)"', sfile.read_text()).group(1)
+        pattern = re.compile(r'"address": "([^"]+)"')
+        _wait_for(lambda: sfile.exists() and pattern.search(sfile.read_text()), 300,
+                  'the scheduler file', {'scheduler': (procs['scheduler'],
+                                                       tmp_path / 'scheduler.log')})
+        address = pattern.search(sfile.read_text()).group(1)
         for n in ('w1', 'w2'):
             procs[n] = _start(['distributed.cli.dask_worker', address, '--nthreads', '1',
                                '--nworkers', '1', '--no-nanny', '--name', n], logs[n])
@@ -70,11 +82,12 @@ def test_worker_killed_mid_study_loses_and_duplicates_nothing(tmp_path):
                                  '--out', str(out), '--no-progress', '--flush-every', '1'],
                                 logs['sweep'])
         results = out / 'results'
-        _wait_for(lambda: results.is_dir() and any(results.glob('part-*.parquet')), 300,
-                  'the first rows of the table')
+        watched = {n: (procs[n], tmp_path / f'{n}.log') for n in procs}
+        _wait_for(lambda: results.is_dir() and any(results.glob('part-*.parquet')), 600,
+                  'the first rows of the table', watched)
         procs['w1'].send_signal(signal.SIGKILL)
         procs['w1'].wait(10)
-        code = procs['sweep'].wait(400)
+        code = procs['sweep'].wait(800)
         text = (tmp_path / 'sweep.log').read_text()
         assert code == 0, text
         rows = read_table(out).to_pylist()
