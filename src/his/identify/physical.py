@@ -147,8 +147,36 @@ def _unit(channel):
     return 1.0 if channel == 'accel_vertical' else 0.2
 
 
+HUB_CHANNELS = tuple(f'hub_accel_{i}' for i in range(1, 5))
+#: Relative frequency difference that costs as much as a wholly different hub shape when
+#: wheel modes are paired (:func:`_match`).
+WHEEL_FREQUENCY_SCALE = 0.05
+
+
+def _mac(a, b):
+    """Modal assurance criterion |a^H b|^2 / (|a|^2 |b|^2) of two complex shapes, in [0, 1]."""
+    den = np.vdot(a, a).real * np.vdot(b, b).real
+    return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
+
+
+def _wheel_cost(target, row):
+    """Pairing cost of an identified wheel mode and a model mode: 1 - MAC of the four hub
+    accelerations (when the target has them) plus the log frequency ratio over
+    :data:`WHEEL_FREQUENCY_SCALE`. The wheel modes of a car lie within a few per cent
+    (13-15 Hz), so pairing them by frequency alone is arbitrary; the hub pattern (hop or
+    tramp, front or rear) tells them apart."""
+    cost = abs(np.log(row[1] / (2 * np.pi * target['frequency_hz']))) / WHEEL_FREQUENCY_SCALE
+    ts = target.get('shape') or {}
+    if all(c in ts for c in HUB_CHANNELS) and all(c in row[3] for c in HUB_CHANNELS):
+        a = np.array([complex(*ts[c]) for c in HUB_CHANNELS])
+        b = np.array([row[3][c] for c in HUB_CHANNELS])
+        cost += 1.0 - _mac(a, b)
+    return cost
+
+
 def _match(model_rows, targets):
-    """Pairs (target, model row) by name for body modes, by frequency for wheel modes."""
+    """Pairs (target, model row) by name for body modes, by hub shape and frequency for
+    wheel modes (:func:`_wheel_cost`, an optimal assignment)."""
     from scipy.optimize import linear_sum_assignment
     pairs = []
     body = {r[0]: r for r in model_rows if r[0].startswith('body_')}
@@ -160,20 +188,54 @@ def _match(model_rows, targets):
         elif t['name'].startswith('wheel'):
             wheel_targets.append(t)
     if wheel_targets and wheel_rows:
-        cost = np.array([[abs(np.log(r[1] / (2 * np.pi * t['frequency_hz'])))
-                          for r in wheel_rows] for t in wheel_targets])
+        cost = np.array([[_wheel_cost(t, r) for r in wheel_rows] for t in wheel_targets])
         for i, j in zip(*linear_sum_assignment(cost), strict=True):
             pairs.append((wheel_targets[i], wheel_rows[j]))
     return pairs
 
 
-def merge_modes(modal_results, device='none'):
-    """Combine the modes of several modal results (inverse-variance mean per name).
+#: Scales of the distance between two estimates of one body mode from different drops
+#: (relative frequency, absolute damping ratio); two estimates are the same mode when
+#: their scaled distance is at most 1 (:func:`merge_modes`).
+SAME_MODE = {'frequency': 0.02, 'zeta': 0.05}
 
-    Only records with the given anti-roll device are used. Returns a list of targets
-    ``{name, frequency_hz, sigma_f, damping_ratio, sigma_zeta}``.
+
+def _mode_distance(a, b):
+    """Scaled distance of two (f_n [Hz], zeta) estimates (:data:`SAME_MODE`)."""
+    df = (a[0] - b[0]) / (SAME_MODE['frequency'] * max(a[0], b[0]))
+    dz = (a[2] - b[2]) / SAME_MODE['zeta']
+    return float(np.hypot(df, dz))
+
+
+def merge_modes(modal_results, device='none', report=None):
+    """Combine the modes of several modal results (inverse-variance mean per mode).
+
+    Only records with the given anti-roll device are used. The body modes are properties
+    of the car, the same poles in every drop; only their shape label can differ, because a
+    drop that hardly excites a mode gives it a poor shape (a roll drop of a car whose bounce
+    and pitch are coupled and 10 % apart can swap their names). So the body-mode estimates
+    are associated across drops by their poles, not by their names: taken in the order of
+    the share of the response they carry, the best-excited estimate of each name starts a
+    mode, and every other estimate joins the mode whose pole is nearest within
+    :data:`SAME_MODE` (whatever its name), or starts a mode of its own name if that name is
+    not taken, or is left out (named in ``report``) when it matches no mode. Wheel modes
+    (13-15 Hz, close together) are merged by name.
+
+    Parameters
+    ----------
+    modal_results : list of dict
+        :func:`his.identify.analysis.identify_modal` results (JSON form).
+    device : str
+    report : list, optional
+        Receives one line per estimate that was renamed or left out.
+
+    Returns
+    -------
+    list of dict
+        Targets ``{name, frequency_hz, sigma_f, damping_ratio, sigma_zeta, shape}``.
     """
-    by = {}
+    report = report if report is not None else []
+    rows = []
     for res in modal_results:
         devs = {str(r.get('device', 'none')) or 'none' for r in res.get('records', [])}
         if devs and devs != {device}:
@@ -187,13 +249,32 @@ def merge_modes(modal_results, device='none'):
             sf = max(sf if sf is not None and np.isfinite(sf) else 0.0,
                      SIGMA_FLOOR['frequency'] * m['frequency_hz'])
             sz = max(sz if sz is not None and np.isfinite(sz) else 0.0, SIGMA_FLOOR['zeta'])
-            by.setdefault(name, []).append((m['frequency_hz'], sf, m['damping_ratio'], sz,
-                                            m.get('shape'), m.get('share', 0.0)))
+            rows.append((name, (m['frequency_hz'], sf, m['damping_ratio'], sz, m.get('shape'),
+                                m.get('share', 0.0))))
+    by = {}
+    body = sorted((r for r in rows if r[0].startswith('body_')), key=lambda r: -r[1][5])
+    for name, row in body:
+        near = [(d, n) for n, est in by.items()
+                if (d := _mode_distance(est[0], row)) <= 1.0]
+        if near:
+            target = min(near)[1]
+            if target != name:
+                report.append(f'{name} at {row[0]:.3f} Hz (zeta {row[2]:.3f}) is the pole of '
+                              f'{target}: merged with it')
+            by[target].append(row)
+        elif name not in by:
+            by[name] = [row]
+        else:
+            report.append(f'{name} at {row[0]:.3f} Hz (zeta {row[2]:.3f}) matches no pole '
+                          f'of the better-excited estimates; left out')
+    for name, row in rows:
+        if not name.startswith('body_'):
+            by.setdefault(name, []).append(row)
     out = []
-    for name, rows in by.items():
-        f, sf, z, sz = (np.array([r[i] for r in rows]) for i in range(4))
+    for name, rs in by.items():
+        f, sf, z, sz = (np.array([r[i] for r in rs]) for i in range(4))
         wf, wz = 1 / sf ** 2, 1 / sz ** 2
-        shape = max(rows, key=lambda r: r[5])[4]
+        shape = max(rs, key=lambda r: r[5])[4]
         out.append({'name': name, 'frequency_hz': float(np.sum(wf * f) / wf.sum()),
                     'sigma_f': float(1 / np.sqrt(wf.sum())),
                     'damping_ratio': float(np.sum(wz * z) / wz.sum()),
