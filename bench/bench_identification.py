@@ -6,7 +6,9 @@ soft front / stiff rear springs, low damping), simulated drops (bounce, roll, pi
 the 10-DOF car at 1 kHz, 5 s, default sensor noise, seed 0:
 
 - modal: identified f_n and zeta of the body modes against the 7-DOF model with the
-  gravity roll moment (``his.identify.physical.model_of``); targets 1 % and 0.02;
+  gravity roll moment (``his.identify.physical.model_of``); targets 1 % and 0.02; per drop
+  (with the tool's low-confidence mark) and ``merged:`` (the three drops associated by
+  pole, :func:`his.identify.physical.merge_modes`, what the physical fit uses);
 - physical: the inverse problem from the three drops, template = the SUV with its
   stiffness, damping and inertias 20 % off; target 5 % per parameter;
 - devices: k_tr of the anti-roll bar (and with ``--his`` the 20/30-bar HIS) from roll drops,
@@ -49,11 +51,20 @@ def bench_vehicle(vp, his=False):
                 f, z = truth[m['name']]
                 modes[f'{kind}:{m["name"]}'] = {
                     'f_err_percent': 100 * (m['frequency_hz'] / f - 1),
-                    'zeta_err': m['damping_ratio'] - z}
+                    'zeta_err': m['damping_ratio'] - z,
+                    'low_confidence': bool(m['low_confidence']), 'share': m['share']}
+    association = []
+    merged = merge_modes(list(modal.values()), report=association)
+    for t in merged:                 # the three drops together, as the physical fit uses them
+        if t['name'] in truth and t['name'].startswith('body'):
+            f, z = truth[t['name']]
+            modes[f'merged:{t["name"]}'] = {
+                'f_err_percent': 100 * (t['frequency_hz'] / f - 1),
+                'zeta_err': t['damping_ratio'] - z, 'low_confidence': False}
     M = float(vp['m_s'] + np.sum(vp['m_u']))
     tmpl = vp.with_values(k_s=vp['k_s'] * 0.8, c_s=vp['c_s'] * 1.2, I_xx=vp['I_xx'] * 0.8,
                           I_yy=vp['I_yy'] * 1.2)
-    res = fit(tmpl, merge_modes(list(modal.values())), M)
+    res = fit(tmpl, merged, M)
     phys = {n: 100 * (v / param_value(vp, n) - 1) for n, v in res['values'].items()}
     by = {'anti_roll_bar': [public(identify_modal([run_drop('roll', vehicle=vp,
                                                              device='anti_roll_bar')]))]}
@@ -66,7 +77,8 @@ def bench_vehicle(vp, his=False):
             vp, by, {'his_20bar': 20.0, 'his_30bar': 30.0})[1:]}
     except Exception as exc:     # noqa: BLE001 - reported, not hidden
         dev = {'error': str(exc)}
-    return {'modes': modes, 'physical_percent': phys, 'undetermined': res['undetermined'],
+    return {'modes': modes, 'association': association,
+            'physical_percent': phys, 'undetermined': res['undetermined'],
             'device_k_tr_vs_static_percent': dev}
 
 
@@ -85,8 +97,13 @@ def main():
         print(f'== {name}')
         for k, m in r['modes'].items():
             ok = abs(m['f_err_percent']) <= 1 and abs(m['zeta_err']) <= 0.02
+            verdict = 'PASS' if ok else 'FAIL'
+            if m['low_confidence']:          # the tool says so: the issue's alternative
+                verdict += f' (marked low-confidence, share {100 * m["share"]:.1f} %)'
             print(f'  {k:<24} f {m["f_err_percent"]:+6.2f} %  zeta {m["zeta_err"]:+.4f}  '
-                  f'{"PASS" if ok else "FAIL"}')
+                  f'{verdict}')
+        for line in r['association']:
+            print(f'  association: {line}')
         for n, e in r['physical_percent'].items():
             print(f'  {n:<24} {e:+6.2f} %  {"PASS" if abs(e) <= 5 else "FAIL"}')
         for n in r['undetermined']:
