@@ -87,8 +87,12 @@ def _physical(args):
     from his.params import load_vehicle
     results = _load_modal(args.modal)
     template = load_vehicle(args.template)
-    targets = merge_modes(results)
+    association = []
+    targets = merge_modes(results, report=association)
     res = fit(template, targets, args.total_mass)
+    # a mode estimate renamed or left out by the association across drops is said, in the
+    # output and in the file's provenance
+    res['warnings'] = [f'mode association: {a}' for a in association] + res['warnings']
     name = args.name or Path(args.out).stem
     vp = res['vehicle']
     vp = type(vp)(name=name, source=f'identified from drop tests ({", ".join(args.modal)}) by '
