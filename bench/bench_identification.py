@@ -15,11 +15,12 @@ the 10-DOF car at 1 kHz, 5 s, default sensor noise, seed 0:
   against the static computation; target 5 %.
 
 Run: ``source env.sh && python bench/bench_identification.py [--vehicles suv,...] [--his]
-[--json]``. A benchmark, not a test: it prints PASS/FAIL per target and exits 0.
+[--json] [--cache DIR]``. A benchmark, not a test: it prints PASS/FAIL per target and exits 0.
 """
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -40,9 +41,27 @@ def vehicles():
     }
 
 
-def bench_vehicle(vp, his=False):
-    modal = {k: public(identify_modal([run_drop(k, vehicle=vp)]))
-             for k in ('bounce', 'roll', 'pitch')}
+def modal_of(vp, kind, device=None, pressure_bar=None, cache=None, label=None):
+    """``public(identify_modal([run_drop(...)]))``; with ``cache`` (a directory) kept as
+    ``<label>_<kind>[_<device>[_<p>bar]].json`` and read back on a rerun (the drop and the
+    modal step are deterministic: seed 0)."""
+    bar = None if pressure_bar is None else f'{pressure_bar:g}bar'
+    name = '_'.join(str(x) for x in (label, kind, device, bar) if x is not None)
+    path = Path(cache) / f'{name}.json' if cache else None
+    if path is not None and path.exists():
+        return json.loads(path.read_text())
+    kw = {'device': device} if device else {}
+    if pressure_bar is not None:
+        kw['pressure_bar'] = pressure_bar
+    res = public(identify_modal([run_drop(kind, vehicle=vp, **kw)]))
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(res, default=float))
+    return res
+
+
+def bench_vehicle(vp, his=False, cache=None, label=None):
+    modal = {k: modal_of(vp, k, cache=cache, label=label) for k in ('bounce', 'roll', 'pitch')}
     truth = {r[0]: (r[1] / (2 * np.pi), r[2]) for r in model_modes(model_of(vp))}
     modes = {}
     for kind, res in modal.items():
@@ -66,12 +85,10 @@ def bench_vehicle(vp, his=False):
                           I_yy=vp['I_yy'] * 1.2)
     res = fit(tmpl, merged, M)
     phys = {n: 100 * (v / param_value(vp, n) - 1) for n, v in res['values'].items()}
-    by = {'anti_roll_bar': [public(identify_modal([run_drop('roll', vehicle=vp,
-                                                             device='anti_roll_bar')]))]}
+    by = {'anti_roll_bar': [modal_of(vp, 'roll', 'anti_roll_bar', cache=cache, label=label)]}
     if his:
         for p in (20, 30):
-            by[f'his_{p}bar'] = [public(identify_modal([run_drop(
-                'roll', vehicle=vp, device='his', pressure_bar=p)]))]
+            by[f'his_{p}bar'] = [modal_of(vp, 'roll', 'his', p, cache=cache, label=label)]
     try:
         dev = {r['system']: r['k_tr_vs_static_percent'] for r in table_7_5(
             vp, by, {'his_20bar': 20.0, 'his_30bar': 30.0})[1:]}
@@ -87,9 +104,12 @@ def main():
     ap.add_argument('--vehicles', default='suv,rear_heavy,soft_front,low_damping')
     ap.add_argument('--his', action='store_true')
     ap.add_argument('--json', action='store_true')
+    ap.add_argument('--cache', default=None, metavar='DIR',
+                    help='keep the modal results of the drops in DIR and reuse them')
     args = ap.parse_args()
     sets = vehicles()
-    out = {name: bench_vehicle(sets[name], args.his) for name in args.vehicles.split(',')}
+    out = {name: bench_vehicle(sets[name], args.his, args.cache, name)
+           for name in args.vehicles.split(',')}
     if args.json:
         print(json.dumps(out, indent=2, default=float))
         return 0
