@@ -25,6 +25,10 @@ from his.identify.physical import file_hash, fit, merge_modes, vehicle_yaml
 from his.params import load_vehicle
 from his.sensors import SensorSet
 
+#: Against a hung run only: the drops, the fit and two SDPs took ~2.5 min at a load of 12 and
+#: exceeded the suite's 600 s under a load average of 30 on this shared 2-core machine.
+pytestmark = pytest.mark.timeout(2400)
+
 
 def _json(capsys, argv):
     assert main(argv) == 0
