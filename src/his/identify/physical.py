@@ -217,7 +217,8 @@ def merge_modes(modal_results, device='none', report=None):
     are associated across drops by their poles, not by their names: taken in the order of
     the share of the response they carry, the best-excited estimate of each name starts a
     mode, and every other estimate joins the mode whose pole is nearest within
-    :data:`SAME_MODE` (whatever its name), or starts a mode of its own name if that name is
+    :data:`SAME_MODE` (whatever its name) and holds no estimate of the same record (two
+    poles of one record are two modes), or starts a mode of its own name if that name is
     not taken, or is left out (named in ``report``) when it matches no mode. Wheel modes
     (13-15 Hz, close together) are merged by name.
 
@@ -236,7 +237,7 @@ def merge_modes(modal_results, device='none', report=None):
     """
     report = report if report is not None else []
     rows = []
-    for res in modal_results:
+    for src, res in enumerate(modal_results):
         devs = {str(r.get('device', 'none')) or 'none' for r in res.get('records', [])}
         if devs and devs != {device}:
             continue
@@ -250,12 +251,13 @@ def merge_modes(modal_results, device='none', report=None):
                      SIGMA_FLOOR['frequency'] * m['frequency_hz'])
             sz = max(sz if sz is not None and np.isfinite(sz) else 0.0, SIGMA_FLOOR['zeta'])
             rows.append((name, (m['frequency_hz'], sf, m['damping_ratio'], sz, m.get('shape'),
-                                m.get('share', 0.0))))
+                                m.get('share', 0.0), src)))
     by = {}
     body = sorted((r for r in rows if r[0].startswith('body_')), key=lambda r: -r[1][5])
     for name, row in body:
-        near = [(d, n) for n, est in by.items()
-                if (d := _mode_distance(est[0], row)) <= 1.0]
+        # two poles of one record are two modes: never merged, however close
+        near = [(d, n) for n, est in by.items() if all(e[6] != row[6] for e in est)
+                and (d := _mode_distance(est[0], row)) <= 1.0]
         if near:
             target = min(near)[1]
             if target != name:

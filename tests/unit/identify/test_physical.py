@@ -95,3 +95,16 @@ def test_wheel_modes_pair_by_hub_shape():
     pairs = _match(model_modes(model_of(template)), targets)
     assert len(pairs) == len(targets)
     assert all(t['truth'] == r[0] for t, r in pairs), [(t['truth'], r[0]) for t, r in pairs]
+
+
+def test_two_poles_of_one_record_stay_two_modes():
+    from his.identify.physical import merge_modes
+    # the low_damping set's anti-roll-bar roll drop (bench): bounce and the bar-stiffened
+    # roll 0.8 % and 0.018 apart, both well excited; one record's poles are two modes
+    bar = _modal('anti_roll_bar', [('body_bounce', 1.4579, 0.002, 0.141, 0.002, 0.55),
+                                   ('body_roll', 1.4698, 0.002, 0.123, 0.002, 0.34)])
+    report = []
+    t = {m['name']: m for m in merge_modes([bar], 'anti_roll_bar', report=report)}
+    assert t['body_roll']['frequency_hz'] == pytest.approx(1.4698)
+    assert t['body_bounce']['frequency_hz'] == pytest.approx(1.4579)
+    assert report == []
