@@ -82,3 +82,4 @@ def test_shipped_studies_load():
     assert len(full.cases()) == 16 * 9 * 5           # the file's header
     assert set(full.architectures) == set(ARCHITECTURES)
     assert len(load_study(root / 'controller_robustness_2core.yaml').cases()) == 16 * 5 * 5
+    assert len(load_study(root / 'do_no_harm_flow.yaml').cases()) == 4 * 3 * 2   # header
