@@ -1,12 +1,12 @@
 """Integration tests: real node processes over DDS, real bags.
 
-Each test module gets its own ROS_DOMAIN_ID and localhost-only discovery, so parallel
-runs on one machine (or a benchmark running beside the tests) do not see each other.
+Each test module gets its own ROS_DOMAIN_ID (claimed with a file lock,
+:func:`his.launch.domain.claim_domain`) and localhost-only discovery, so parallel runs on one
+machine (or a benchmark running beside the tests) never see each other.
 """
 
 import contextlib
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from his.launch.domain import claim_domain, release_domain
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -32,10 +34,12 @@ def ros_env():
     for exe in ('his', 'plant_node', 'mem_node', 'recorder'):
         _require(exe)
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.Random(os.getpid() + id(env)).randrange(30, 100))
+    dom = claim_domain()
+    env['ROS_DOMAIN_ID'] = str(dom)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
-    return env
+    yield env
+    release_domain(dom)
 
 
 @pytest.fixture()
