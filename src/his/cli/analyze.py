@@ -52,6 +52,18 @@ def _text(report):
                          + f'; same dominant body mode {100 * vs["dominant_agreement"]:.1f} %')
     else:
         lines.append(f'NN: not run: {nn["reason"]}')
+    est = report.get('estimate')
+    if est is not None:
+        lines.append(f'estimator on {est["samples"]} measurements: resets {est["resets"]}, '
+                     f'mean NIS per dof {est["mean_nis_per_dof"]:.3g}; dominated '
+                     + ', '.join(f'{k} {100 * v:.1f} %'
+                                 for k, v in est['dominant_fraction'].items() if v))
+        vs = est.get('versus_recorded_state')
+        if vs and vs.get('compared'):
+            lines.append(f'  vs MEM on the recorded state ({vs["compared"]} samples above '
+                         f'{vs["energy_floor_J"]:g} J): same dominant mode '
+                         f'{100 * vs["dominant_agreement"]:.1f} %, ratio RMS error '
+                         f'{vs["ratio_rms_error"]:.4f}')
     for path in report['figures']:
         lines.append(f'figure:   {path}')
     return '\n'.join(lines)
@@ -71,6 +83,10 @@ def _analyze(args):
     if not args.no_plots:
         figures = write_figures(args.out or _default_out(args.bag), mem_data, nn_data)
     report = {'mem': mem_report, 'nn': nn_report, 'figures': figures}
+    if args.estimate:
+        from his.estimate.records import estimate_bag
+        report['estimate'] = estimate_bag(args.bag, load_vehicle(mem_report['vehicle']),
+                                          args.measurement_topic, mem_data)
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0
 
@@ -96,4 +112,7 @@ def register(subparsers):
                         'computes (diff 0 on a his simulate bag). The two differ by '
                         'rounding only (~2e-12 J)')
     parser.add_argument('--no-plots', action='store_true', help='write no figures')
+    parser.add_argument('--estimate', action='store_true',
+                        help='also run the state estimator on the measurements and the MEM '
+                        'on its estimates, compared with the MEM on the recorded state')
     parser.set_defaults(func=_analyze)
