@@ -20,6 +20,7 @@ setup(
         'console_scripts': [
             'mem_node = his_mem_node.mem_node:main',
             'nn_node = his_mem_node.nn_node:main',
+            'state_estimator_node = his_mem_node.state_estimator_node:main',
         ],
     },
 )

@@ -54,6 +54,7 @@ from his.errors import ParameterError
 from his.hydraulics.actuator import ActuatorModel
 from his.sim.plants import circuit_gauge_pressures, plant_from_params
 from his_msgs.msg import RigCommand, RunStatus, SuspensionMeasurement, VehicleState
+from his_plant_node import rig_like
 from his_plant_node.messages import fill_circuit_pressures, fill_planar_measurement, state_filler
 from his_plant_node.parameters import SPECS
 from his_ros import qos
@@ -76,7 +77,8 @@ class PlantNode(Node):
     def __init__(self, stop):
         super().__init__('plant_node')
         self.stop = stop
-        self.p = p = declare(self, SPECS)
+        self.p = p = declare(self, SPECS + rig_like.SPECS)
+        self.sensors = rig_like.RigLikeSensors(p)   # rig-like mode: sensor models, truth apart
         self.plant, what, vehicle, scenario, self.n_samples = plant_from_params(p)
         road_type = p['road.type']
         self.lockstep = p['timing'] == 'lockstep'
@@ -108,7 +110,7 @@ class PlantNode(Node):
         def pub(msg_type, topic, profile):
             return self.create_publisher(msg_type, topic, profile, event_callbacks=(
                 qos.mismatch_callbacks(self, self.diag, topic, 'publisher')))
-        self.state_pub = pub(VehicleState, p['state_topic'], profile)
+        self.state_pub = pub(VehicleState, rig_like.state_topic(p), profile)
         self.meas_pub = pub(SuspensionMeasurement, p['measurement_topic'], profile)
         self.status_pub = pub(RunStatus, '/his/run_status', qos.STATUS)
         self.clock_pub = pub(Clock, '/clock', 10) if self.lockstep else None
@@ -158,10 +160,11 @@ class PlantNode(Node):
             self.clock_pub.publish(Clock(clock=stamp))
         self.fill_state(self.state_msg, sample, self.p['frame_id'], stamp)
         self.state_pub.publish(self.state_msg)
-        meas = self.plant.measurement(sample)
+        meas = self.sensors.apply(self.plant.measurement(sample))
         fill_measurement(self.meas_msg, sample, meas, self.plant.model_id, self.p['frame_id'],
                          stamp)
         fill_planar_measurement(self.meas_msg, meas)
+        self.sensors.mark_invalid(self.meas_msg)
         self._fill_pressures(self.meas_msg)
         self.meas_pub.publish(self.meas_msg)
         self.diag.count('published')
