@@ -43,8 +43,8 @@ from his.scenarios.run import run_scenario
 from his.sensors import SensorSet
 
 SCENARIOS = ('brake_steer_iso_c_80kmh', 'brake_steer_80kmh', 'bump_30kmh', 'fishhook_75kmh',
-             'slalom_30kmh', 'pothole_shallow_100kmh', 'highway_exit_120kmh', 'iso8608',
-             'noise_articulation')
+             'slalom_30kmh', 'pothole_shallow_100kmh', 'highway_exit_120kmh',
+             'iso8608_A_80kmh', 'iso8608_B_80kmh', 'iso8608_C_80kmh')
 QUICK = ('brake_steer_iso_c_80kmh', 'bump_30kmh', 'fishhook_75kmh')
 BODY = ('body_bounce', 'body_pitch', 'body_roll')
 
@@ -53,8 +53,13 @@ def vehicles():
     suv = load_vehicle('suv_table3_2')
     loaded = suv.with_values(m_s=suv['m_s'] * 1.25, I_xx=suv['I_xx'] * 1.25,
                              I_yy=suv['I_yy'] * 1.25)
-    return {'suv_table3_2': suv, 'ford_territory_table7_1': load_vehicle(
-        'ford_territory_table7_1'), 'suv_table3_2_loaded_+25%': loaded}
+    # the shipped Ford Territory set (Table 7.1) is a roll-plane half car: the other two
+    # full-car sets are the SUV loaded (+25 % sprung mass and inertias) and the SUV on
+    # stiffer springs and dampers (+40 %), a sports set-up
+    stiff = suv.with_values(k_s=np.asarray(suv['k_s'], float) * 1.4,
+                            c_s=np.asarray(suv['c_s'], float) * 1.4)
+    return {'suv_table3_2': suv, 'suv_table3_2_loaded_+25%': loaded,
+            'suv_table3_2_stiff_+40%': stiff}
 
 
 def perturbed(v, key, factor):
@@ -137,9 +142,14 @@ def main():
     ap.add_argument('--param-errors', action='store_true', help='+-10 %% parameter table')
     ap.add_argument('--floor', type=float, default=ENERGY_FLOOR_J, help='energy floor (J)')
     ap.add_argument('--seed', type=int, default=1)
-    ap.add_argument('--json', help='write the results here')
+    ap.add_argument('--json', help='write the results here (after every run)')
+    ap.add_argument('--scenarios', nargs='+', help='scenario names (default: all of SCENARIOS)')
+    ap.add_argument('--vehicles', nargs='+', help='vehicle names of vehicles() (default: all)')
+    ap.add_argument('--no-timing', action='store_true', help='skip the step timing')
+    ap.add_argument('--param-scenarios', nargs='+', default=list(QUICK),
+                    help='scenarios of the parameter-error table (default: QUICK)')
     args = ap.parse_args()
-    scen = QUICK if args.quick else SCENARIOS
+    scen = args.scenarios or (QUICK if args.quick else SCENARIOS)
     out = {'load_average': os.getloadavg(), 'cpu': platform.processor() or platform.machine(),
            'floor_J': args.floor, 'runs': [], 'param_errors': [], 'nn': []}
     try:
@@ -147,9 +157,12 @@ def main():
             out['cpu'] = next(ln.split(':', 1)[1].strip() for ln in fh if 'model name' in ln)
     except (OSError, StopIteration):
         pass
-    out['timing'] = timing(load_vehicle('suv_table3_2'))
-    print('timing', json.dumps(out['timing']), flush=True)
+    if not args.no_timing:
+        out['timing'] = timing(load_vehicle('suv_table3_2'))
+        print('timing', json.dumps(out['timing']), flush=True)
     for vname, veh in vehicles().items():
+        if args.vehicles and vname not in args.vehicles:
+            continue
         for sc in scen:
             run = run_scenario(sc, vehicle=veh)
             run.scenario_vehicle = veh
@@ -168,7 +181,7 @@ def main():
                                   'est_body_dominant_agreement': r['body_dominant_agreement']})
                 print(f'  NN body-dominant agreement {a:.4f} vs estimator '
                       f'{r["body_dominant_agreement"]:.4f}', flush=True)
-                if args.param_errors:
+                if args.param_errors and sc in args.param_scenarios:
                     for key in ('mass', 'k_s', 'c_s'):
                         for f in (0.9, 1.1):
                             p = one(run, meas, perturbed(veh, key, f), args.floor)
@@ -176,6 +189,9 @@ def main():
                             out['param_errors'].append(p)
                             print(f'  {key} x{f}: agree={p.get("dominant_agreement", 0):.4f} '
                                   f'ratio_rms={p.get("ratio_rms_error", 0):.4f}', flush=True)
+            if args.json:
+                with open(args.json, 'w') as fh:
+                    json.dump(out, fh, indent=1)
     out['load_average_end'] = os.getloadavg()
     if args.json:
         with open(args.json, 'w') as fh:

@@ -152,8 +152,11 @@ class StateEstimatorNode(Node):
         if s.dof == 0 and age > self.p['max_invalid_s']:
             if not self.silent:
                 self.silent = True
-                self.diag.set_error(f'every channel invalid for {age:.3f} s > max_invalid_s '
-                                    f'{self.p["max_invalid_s"]} s: not publishing a stale state')
+                why = (f'every channel invalid for {age:.3f} s > max_invalid_s '
+                       f'{self.p["max_invalid_s"]} s at sample {msg.sample_index}: not '
+                       'publishing a stale state')
+                self.diag.set_error(why)
+                self.diag.set_value('suppressed_reason', why)
             self.diag.count('suppressed')
             return
         if self.silent:

@@ -81,12 +81,12 @@ class EstimateSample:
     ----------
     t : float
         Sample time (s).
-    x : ndarray (28,)
+    x : ndarray (29,)
         Posterior state (:mod:`his.estimate.model` layout); ``q = x[:7]``,
         ``q_dot = x[7:14]``, ``z_g = x[14:18]``.
     z_g_dot : ndarray (4,)
         Road rate, the difference of the road estimate over the step (m/s).
-    p_diag : ndarray (28,)
+    p_diag : ndarray (29,)
         Diagonal of the posterior covariance.
     nis : float
         Normalised innovation squared (NaN without a valid channel).
@@ -155,6 +155,7 @@ class KalmanEstimator:
         ikh = np.eye(len(self.P_ss)) - self.K_ss @ self.C
         self.P_ss_post = ikh @ self.P_ss @ ikh.T + self.K_ss @ self.R @ self.K_ss.T
         self._k_norm = np.linalg.norm(self.K_ss)
+        self._pd_ss = np.diag(self.P_ss_post).copy()
         self._lo = np.array([channel_range(c)[0] for c in model.channels])
         self._hi = np.array([channel_range(c)[1] for c in model.channels])
         self._cache = {}
@@ -268,7 +269,7 @@ class KalmanEstimator:
         zgd = np.zeros(4) if self._zg_prev is None or self.t is None else \
             (zg - self._zg_prev) / (t - self.t)
         self._zg_prev, self.t = zg, t
-        pd = np.diag(self.P_ss_post if self.steady else self.P).copy()
+        pd = self._pd_ss.copy() if self.steady else np.diag(self.P).copy()
         return EstimateSample(t, self.x.copy(), zgd, pd, nis, dof, nu, ok, self.steady, reset)
 
     def _joseph(self, nu, ok):

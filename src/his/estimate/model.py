@@ -1,6 +1,6 @@
 """The estimator's plant: the 7-DOF car plus road and sensor-bias states, as state space.
 
-State vector ``x`` (n = 28), SI units, ISO 8855 signs, the VehicleState convention:
+State vector ``x`` (n = 29), SI units, ISO 8855 signs, the VehicleState convention:
 
 =========  =====================================================================
 index      state
@@ -11,7 +11,7 @@ index      state
 18         bias of ``accel_vertical`` (m/s^2)
 19..22     bias of ``hub_accel_1..4`` (m/s^2)
 23, 24     bias of ``roll_rate``, ``pitch_rate`` (rad/s)
-25..27     disturbance: heave force (N), pitch and roll moments (N m) on the body
+25..28     disturbance: strut forces 1..4 between body and wheel (N, + pushes them apart)
 =========  =====================================================================
 
 Continuous model (thesis eqs 3.4-3.8 plus the stated road and bias models):
@@ -23,10 +23,11 @@ Continuous model (thesis eqs 3.4-3.8 plus the stated road and bias models):
   ``u = [a_x, a_y]``: pitch moment ``-h_cg m_s a_x`` and roll moment ``h_s m_s a_y`` (the
   D9-D10 body moments of the 10-DOF car without the jacking forces). ``w_f`` is white
   generalised-force noise (model error) of two-sided density ``force_noise`` (N^2/Hz ...).
-- disturbance: what the linear model misses on the body (the jacking forces through the
-  roll centres, tyre lift-off, geometric nonlinearity) as a heave force and pitch and roll
-  moments ``d`` on the body, each a leaky random walk ``d' = -d / tau_dist + w_d``
-  (density ``disturbance_noise``): a disturbance observer.
+- disturbance: the suspension forces the linear model does not know (an active or passive
+  HIS, the servo's actuator forces, the jacking forces through the roll centres) as four
+  strut forces ``d`` acting on the body at the corners (``L d``) and on the wheels
+  (``-d``), each a leaky random walk ``d' = -d / tau_dist + w_d`` (density
+  ``disturbance_noise``): a disturbance observer.
 - road: ``z_g' = -z_g / tau_road + w_g``, an integrated white noise (leaky). For an
   ISO 8608 road of waviness 2 at speed v the temporal PSD of z_g' is flat, one-sided
   ``4 pi^2 n0^2 G_d(n0) v`` (m^2/s^2/Hz), i.e. two-sided ``2 pi^2 n0^2 G_d(n0) v``: that is
@@ -54,15 +55,16 @@ from his.road.iso8608 import CLASS_GD_N0, N0
 from his.sensors.models import DEFAULT_SPECS, G, channel_kind
 
 N_Q = 7
-N_X = 28
+N_X = 29
 I_Q, I_QD, I_ZG, I_BIAS = slice(0, 7), slice(7, 14), slice(14, 18), slice(18, 25)
-I_DIST = slice(25, 28)
+I_DIST = slice(25, 29)
 STATE_NAMES = ('z_s', 'theta', 'phi', 'z_u1', 'z_u2', 'z_u3', 'z_u4',
                'z_s_dot', 'theta_dot', 'phi_dot', 'z_u1_dot', 'z_u2_dot', 'z_u3_dot',
                'z_u4_dot', 'z_g1', 'z_g2', 'z_g3', 'z_g4',
                'bias_accel_vertical', 'bias_hub_accel_1', 'bias_hub_accel_2',
                'bias_hub_accel_3', 'bias_hub_accel_4', 'bias_roll_rate', 'bias_pitch_rate',
-               'dist_heave_force', 'dist_pitch_moment', 'dist_roll_moment')
+               'dist_strut_force_1', 'dist_strut_force_2', 'dist_strut_force_3',
+               'dist_strut_force_4')
 #: Channels the filter measures, in the order of its measurement vector.
 MEASURED_CHANNELS = (*(f'deflection_{i}' for i in range(1, 5)),
                      *(f'hub_accel_{i}' for i in range(1, 5)),
@@ -103,9 +105,8 @@ class EstimatorConfig:
         Leak time constants of the road, bias and disturbance states (s). The road's
         0.7 s is ``1 / (2 pi n_min v)``: ISO 8608's band starts at n_min = 0.011
         cycles/m, so at 20 m/s the road holds nothing below 0.22 Hz.
-    disturbance_noise : tuple of 2 float
-        Densities of the disturbance rates: heave force (N^2/s), pitch and roll moments
-        (N^2 m^2/s).
+    disturbance_noise : float
+        Density of each strut-force disturbance's rate (N^2/s).
     force_noise : tuple of 3 float
         Model-error force densities (two-sided) on the body heave (N^2/Hz), on pitch and
         roll (N^2 m^2/Hz), and on each wheel (N^2/Hz).
@@ -128,7 +129,7 @@ class EstimatorConfig:
     tau_road_s: float = 0.7
     tau_bias_s: float = 100.0
     tau_dist_s: float = 1.0
-    disturbance_noise: tuple = (2000.0 ** 2, 1000.0 ** 2)
+    disturbance_noise: float = 3000.0 ** 2
     force_noise: tuple = (200.0 ** 2, 200.0 ** 2, 100.0 ** 2)
     model_error: dict = field(default_factory=lambda: {
         'deflection': 20e-6, 'body_accel': 0.05, 'hub_accel': 0.5, 'gyro': 1e-3})
@@ -139,10 +140,9 @@ class EstimatorConfig:
     def __post_init__(self):
         if not (np.isfinite(self.dt_s) and 0 < self.dt_s <= 0.1):
             raise ParameterError(f'estimator dt_s = {self.dt_s!r} s must be in (0, 0.1]')
-        if len(self.disturbance_noise) != 2 or not all(
-                np.isfinite(f) and f >= 0 for f in self.disturbance_noise):
+        if not (np.isfinite(self.disturbance_noise) and self.disturbance_noise >= 0):
             raise ParameterError(f'estimator disturbance_noise = {self.disturbance_noise!r} '
-                                 'must be 2 finite densities >= 0')
+                                 'N^2/s must be finite and >= 0')
         for key in ('tau_road_s', 'tau_bias_s', 'tau_dist_s'):
             v = getattr(self, key)
             if not (np.isfinite(v) and v > 0):
@@ -201,23 +201,23 @@ class EstimatorModel:
         a[:14, I_ZG] = b7
         a[I_ZG, I_ZG] = -np.eye(4) / cfg.tau_road_s
         a[I_BIAS, I_BIAS] = -np.eye(7) / cfg.tau_bias_s
-        a[7:14, I_DIST] = minv[:, 0:3]
-        a[I_DIST, I_DIST] = -np.eye(3) / cfg.tau_dist_s
+        strut = np.vstack([lin.L, -np.eye(4)])          # generalised force of strut forces
+        a[7:14, I_DIST] = minv @ strut
+        a[I_DIST, I_DIST] = -np.eye(4) / cfg.tau_dist_s
         b_u = np.zeros((N_X, 2))
         b_u[7:14] = minv @ f_u
         # white noise inputs: generalised forces (7), road rates (4), bias drifts (7),
-        # disturbance rates (3)
-        g = np.zeros((N_X, 21))
+        # disturbance rates (4)
+        g = np.zeros((N_X, 22))
         g[7:14, :7] = minv
         g[I_ZG, 7:11] = np.eye(4)
         g[I_BIAS, 11:18] = np.eye(7)
-        g[I_DIST, 18:21] = np.eye(3)
+        g[I_DIST, 18:22] = np.eye(4)
         fn = cfg.force_noise
         qw = [fn[0], fn[1], fn[1], fn[2], fn[2], fn[2], fn[2]]
         qw += [road_noise_density(cfg.road_class, cfg.road_speed_mps)] * 4
         qw += [self.spec(c).bias_drift ** 2 for c in _BIAS_OF]
-        dn = cfg.disturbance_noise
-        qw += [dn[0], dn[1], dn[1]]
+        qw += [cfg.disturbance_noise] * 4
         self.A, self.B_u, self.Qc = a, b_u, g @ np.diag(qw) @ g.T
         self.C, self.D, self.R_diag = self._measurement(lin, a, b_u)
         self.x0, self.P0 = self._initial()
@@ -261,7 +261,7 @@ class EstimatorModel:
         x0 = np.zeros(N_X)
         p0 = np.concatenate([[0.05, 0.05, 0.05], [0.05] * 4, [0.5] * 7, [0.05] * 4,
                              [max(self.spec(c).bias_std, 1e-6) for c in _BIAS_OF],
-                             [500.0, 500.0, 500.0]]) ** 2
+                             [500.0] * 4]) ** 2
         return x0, np.diag(p0)
 
     def discretize(self, dt):
@@ -269,9 +269,9 @@ class EstimatorModel:
 
         Returns
         -------
-        Ad : ndarray (28, 28)
-        Bd : ndarray (28, 2)
-        Qd : ndarray (28, 28), symmetric
+        Ad : ndarray (29, 29)
+        Bd : ndarray (29, 2)
+        Qd : ndarray (29, 29), symmetric
         """
         n = N_X
         big = np.zeros((2 * n, 2 * n))

@@ -64,9 +64,9 @@ class EstimateSeries:
     t : ndarray (N,)
     q, q_dot : ndarray (N, 7)
     z_g, z_g_dot : ndarray (N, 4)
-    x : ndarray (N, 28)
+    x : ndarray (N, 29)
         Full state (:mod:`his.estimate.model` layout).
-    p_diag : ndarray (N, 28)
+    p_diag : ndarray (N, 29)
     nis : ndarray (N,)
     dof : ndarray of int (N,)
     steady : ndarray of bool (N,)

@@ -62,18 +62,22 @@ def test_all_invalid_stops_output_and_says_why(estimator):
             for st in arr.status:
                 if st.name == '/est_test':
                     diag.update({kv.key: kv.value for kv in st.values})
-                    if st.level == 2:
+                    if st.level in (2, b'\x02'):          # ERROR (a byte field)
                         diag['errors'].append(st.message)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
         assert spin_until(node, lambda: pub.get_subscription_count() > 0, 30)
         assert spin_until(node, lambda: False, 1.0) is False      # let the reader match
-        plan = [True] * 100 + [False] * 100 + [True] * 100
-        for k, ok in enumerate(plan):
-            pub.publish(_meas(k, ok))
+        for k in range(200):
+            pub.publish(_meas(k, k < 100))
+            rclpy.spin_once(node, timeout_sec=0.002)
+        # while the channels stay invalid the node reports ERROR, saying why
+        assert spin_until(node, lambda: diag['errors'], 20)
+        for k in range(200, 300):
+            pub.publish(_meas(k))
             rclpy.spin_once(node, timeout_sec=0.002)
         pub.publish(_meas(50))                                     # stale stamp
         assert spin_until(node, lambda: 299 in got, 30)
-        assert spin_until(node, lambda: 'dropped_stale_stamp' in diag and diag['errors'], 10)
+        assert spin_until(node, lambda: 'dropped_stale_stamp' in diag, 10)
         # samples 100..120 are inside max_invalid_s (20 ms): published (prediction only);
         # after it, none until the channels come back
         invalid_published = sorted(k for k in got if 100 <= k < 200)
@@ -84,6 +88,7 @@ def test_all_invalid_stops_output_and_says_why(estimator):
         assert any('every channel invalid' in e and 'not publishing' in e
                    for e in diag['errors'])
         assert int(diag['suppressed']) >= 70
+        assert 'every channel invalid' in diag['suppressed_reason']
         assert int(diag['dropped_deflection_1']) == 100
         assert int(diag['dropped_stale_stamp']) == 1
     finally:
