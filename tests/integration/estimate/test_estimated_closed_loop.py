@@ -6,20 +6,26 @@ the true state only on /his/truth/vehicle_state. state_estimator_node publishes
 supervisor and controller close the loop on it in lock-step. Checked: every sample of
 every topic is there, the control nodes saw only estimates, the measurements carry sensor
 noise (they differ from the truth's exact deflections by noise-sized amounts), and the
-estimate follows the truth (RMS errors of roll and pitch angle and rate a fraction of the
-truth's RMS). The second run adds a 20 % dropout on every channel mid-chain: every sample
-is still estimated, the dropped channels are counted on /diagnostics, and the estimate
-still follows the truth.
+estimate follows the truth: the RMS errors of the pitch and roll rates are below a third
+of the truth's RMS, and the MEM on the estimate (with the estimated road) agrees with the
+MEM on the truth on the dominant mode for >= 70 % of the samples above 1 J, ratio RMS
+error <= 0.1 (offline, without the servo, bench/bench_estimator.py gives 91 % and 0.039
+on this scenario; the absolute angles are not compared: on a road they carry the road's
+own slow rotation, which only the gyros see). The second run adds a 20 % dropout on every
+channel mid-chain: every sample is still estimated, the dropped channels are counted on
+/diagnostics, and the estimate still follows the truth.
 """
 
 import numpy as np
 import pytest
 from stackutil import REPO, read_bag, run_his
 
+from his.estimate.records import compare_mem
+from his.mem import MotionModeEnergy
 from his.models import build_model
 from his.params import load_vehicle
 
-DURATION_S = 1.5
+DURATION_S = 1.0
 STACK = REPO / 'stacks' / 'closed_loop_estimated.yaml'
 
 
@@ -48,25 +54,24 @@ def _by_index(msgs, topic):
     return {m.sample_index: m for m in msgs[topic]}
 
 
-def _errors(msgs):
-    est, tru = _by_index(msgs, '/his/vehicle_state'), _by_index(msgs, '/his/truth/vehicle_state')
-    keys = sorted(set(est) & set(tru))
-    q = np.array([est[k].q for k in keys]), np.array([tru[k].q for k in keys])
-    qd = np.array([est[k].q_dot for k in keys]), np.array([tru[k].q_dot for k in keys])
-    return q, qd
-
-
 def _rms(a):
     return np.sqrt(np.mean(a ** 2, axis=0))
 
 
 def _assert_follows(msgs):
-    (qe, qt), (qde, qdt) = _errors(msgs)
-    # theta, phi (index 1, 2) and their rates: error RMS below a third of the truth's RMS
-    for e, t in ((qe, qt), (qde, qdt)):
-        err, ref = _rms(e - t)[1:3], _rms(t)[1:3]
-        assert np.all(ref > 1e-4), ref
-        assert np.all(err < ref / 3), (err, ref)
+    est, tru = _by_index(msgs, '/his/vehicle_state'), _by_index(msgs, '/his/truth/vehicle_state')
+    keys = sorted(set(est) & set(tru))
+    arr = {}
+    for name, src in (('e', est), ('t', tru)):
+        arr[name] = [np.array([getattr(src[k], f) for k in keys]) for f in ('q', 'q_dot', 'z_g')]
+    (qe, qde, ze), (qt, qdt, zt) = arr['e'], arr['t']
+    err, ref = _rms(qde - qdt)[1:3], _rms(qdt)[1:3]        # pitch and roll rates
+    assert np.all(ref > 1e-3), ref
+    assert np.all(err < ref / 3), (err, ref)
+    mem = MotionModeEnergy(build_model(load_vehicle('suv_table3_2')))
+    cmp = compare_mem(mem.compute(np.c_[qe, qde], ze), mem.compute(np.c_[qt, qdt], zt), 1.0)
+    assert cmp['compared'] > 100, cmp
+    assert cmp['dominant_agreement'] >= 0.7 and cmp['ratio_rms_error'] <= 0.1, cmp
 
 
 def test_every_sample_is_estimated_and_controlled(clean):

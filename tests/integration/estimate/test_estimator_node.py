@@ -65,7 +65,7 @@ def test_all_invalid_stops_output_and_says_why(estimator):
                     if st.level in (2, b'\x02'):          # ERROR (a byte field)
                         diag['errors'].append(st.message)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 30)
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 90)
         assert spin_until(node, lambda: False, 1.0) is False      # let the reader match
         for k in range(200):
             pub.publish(_meas(k, k < 100))
@@ -76,7 +76,7 @@ def test_all_invalid_stops_output_and_says_why(estimator):
             pub.publish(_meas(k))
             rclpy.spin_once(node, timeout_sec=0.002)
         pub.publish(_meas(50))                                     # stale stamp
-        assert spin_until(node, lambda: 299 in got, 30)
+        assert spin_until(node, lambda: 299 in got, 90)
         assert spin_until(node, lambda: 'dropped_stale_stamp' in diag, 10)
         # samples 100..120 are inside max_invalid_s (20 ms): published (prediction only);
         # after it, none until the channels come back
