@@ -134,6 +134,8 @@ def estimation_report(t, channels, vehicle, config=None, options=None, per_sampl
 #: Total energy (J) below which a sample is left out of the estimate-vs-truth comparison:
 #: at rest the ratios are sensor noise (the bench states the same floor).
 ENERGY_FLOOR_J = 1.0
+#: RMS true energy (J) below which a mode counts as not excited (no relative error).
+UNEXCITED_J = 1e-3
 
 
 def compare_mem(est_result, ref_result, floor=ENERGY_FLOOR_J):
@@ -152,7 +154,8 @@ def compare_mem(est_result, ref_result, floor=ENERGY_FLOOR_J):
         ``compared``, ``energy_floor_J``, ``dominant_agreement`` (share of the compared
         samples with the same dominant mode), ``ratio_rms_error`` (over the seven ratios
         and the compared samples), ``energy_rel_error`` (per mode: RMS energy error over
-        the RMS reference energy).
+        the RMS reference energy; None for a mode the reference leaves unexcited, RMS
+        energy below :data:`UNEXCITED_J`).
     """
     keep = ref_result.total > floor
     n = int(keep.sum())
@@ -168,8 +171,8 @@ def compare_mem(est_result, ref_result, floor=ENERGY_FLOOR_J):
                                             == ref_result.dominant[keep])),
         'ratio_rms_error': float(np.sqrt(np.mean((est_result.ratio[keep]
                                                   - ref_result.ratio[keep]) ** 2))),
-        'energy_rel_error': {m: (float(r) if np.isfinite(r) else None)
-                             for m, r in zip(MODE_NAMES, rel, strict=True)},
+        'energy_rel_error': {m: (float(r) if np.isfinite(r) and ref > UNEXCITED_J else None)
+                             for m, r, ref in zip(MODE_NAMES, rel, ref_rms, strict=True)},
     }
 
 
