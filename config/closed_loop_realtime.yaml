@@ -56,6 +56,7 @@ mem:
     alpha_J: 20.0                  # Table 3.1 thresholds (J)
     beta_J: 1000.0
     max_age_s: 0.5
+    decimation: 10                 # mode path at 100 Hz (every 10th state): docs/realtime.md
     qos: sensor
     lockstep_ack: false
 supervisor:

@@ -44,6 +44,7 @@ from his_msgs.msg import (
     VehicleState,
 )
 from his_ros import qos
+from his_ros.cdr import codec
 from his_ros.convert import decode_counted, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.lockstep import StepAcker
@@ -108,7 +109,10 @@ class ControllerNode(Node):
         self.stamps = guard_for(self, self.diag, 'VehicleState sample', p['max_age_s'],
                                 stale_name='late')
         self.pending = deque()
-        self.cmd, self.status = ServoCommand(), ControllerStatus()
+        # VehicleState in and ServoCommand out as raw CDR (his_ros.cdr): records, not rclpy
+        # messages, on the 1 kHz path
+        self.cmd_codec = codec(ServoCommand)
+        self.cmd, self.status = self.cmd_codec.new(), ControllerStatus()
         self.n_cmd = self.n_sat = 0
         self.p99_s, self.p99_at = 0.0, 0
         self.fault = ''
@@ -134,7 +138,7 @@ class ControllerNode(Node):
 
     def on_raw_state(self, data):
         t0 = time.perf_counter()
-        msg = decode_counted(self.diag, data, VehicleState)
+        msg = decode_counted(self.diag, data, VehicleState, fast=True)
         if msg is None:
             return
         # time rule (his_ros.time_guard): out-of-order, future, clock jumps, and max_age_s
@@ -192,14 +196,15 @@ class ControllerNode(Node):
         c.force = [0.0] * 4 if self.active_his else [float(v) for v in u]
         c.config = int(cfg.config) if cfg is not None else 0
         c.enabled, c.saturated = enabled, bool(sat)
-        self.cmd_pub.publish(c)
+        self.cmd_pub.publish(self.cmd_codec.pack(c))
         self.n_cmd += 1
         self.n_sat += int(bool(sat))
         dt = time.perf_counter() - t0
         self.diag.record_latency(dt, 'compute')     # compute_p50/p99_us on /diagnostics
         if self.n_cmd % self.p['status_every'] == 0 or fault:
             s = self.status
-            s.header.stamp = msg.header.stamp
+            s.header.stamp.sec, s.header.stamp.nanosec = msg.header.stamp.sec, \
+                msg.header.stamp.nanosec
             s.architecture = c.architecture
             s.active_controller = name if enabled else 'none'
             s.eta = [float(v) for v in (eta if eta is not None else np.zeros(4))]

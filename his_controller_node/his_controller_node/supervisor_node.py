@@ -44,7 +44,7 @@ from his_msgs.msg import (
     SuspensionMeasurement,
 )
 from his_ros import qos
-from his_ros.convert import ns_to_stamp, stamp_ns
+from his_ros.convert import decode_counted, ns_to_stamp, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.lockstep import StepAcker
 from his_ros.params import declare
@@ -102,8 +102,9 @@ class SupervisorNode(Node):
         nn = p['mode_source'] == 'nn'
         mode_topic = p['mode_topic'] or ('/his/mode_ratio_estimate' if nn else
                                          '/his/mode_energy')
+        # ModeEnergy: raw CDR decoded by his_ros.cdr (a third of rclpy's cost per message)
         qos.subscribe(self, ModeRatioEstimate if nn else ModeEnergy, mode_topic,
-                      self.on_nn if nn else self.on_mem, reader_qos,
+                      self.on_nn if nn else self.on_raw_mem, reader_qos, raw=not nn,
                       event_callbacks=cb(mode_topic, 'subscription'))
         self.create_subscription(ControllerStatus, p['status_topic'], self.on_status,
                                  STATUS_QOS, event_callbacks=cb(p['status_topic'],
@@ -156,6 +157,11 @@ class SupervisorNode(Node):
         if self.sup is None:
             self.sup = ValveSupervisor(self.params, t0=t)
         return self.sup
+
+    def on_raw_mem(self, data):
+        msg = decode_counted(self.diag, data, ModeEnergy, fast=True)
+        if msg is not None:
+            self.on_mem(msg)
 
     def on_mem(self, msg):
         if len(msg.ratio) != 7 or len(msg.energy) != 7:

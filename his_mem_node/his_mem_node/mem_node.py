@@ -1,11 +1,13 @@
 """mem_node: the motion-mode energy method on every VehicleState (thesis Ch 3).
 
-Subscribes ``/his/vehicle_state`` (his_msgs/VehicleState), publishes
-``/his/mode_energy`` (his_msgs/ModeEnergy) for every valid sample, and in lock-step
-``/his/step_ack``. Invalid input (NaN/Inf, values outside their physical range
-(his.ranges), wrong sizes, stale or out-of-order stamps) is dropped, counted and reported on
-/diagnostics; it never reaches the MEM, which is memoryless, so later output is unaffected.
-Stamps from the future and clock jumps follow his_ros.time_guard.
+Subscribes ``/his/vehicle_state`` (his_msgs/VehicleState), publishes ``/his/mode_energy``
+(his_msgs/ModeEnergy) for every valid sample (with ``decimation`` N > 1: for every sample
+whose ``sample_index`` is a multiple of N; the others are skipped before they are decoded),
+and in lock-step ``/his/step_ack``. Payloads in and out are raw CDR (:mod:`his_ros.cdr`),
+the same bytes rclpy would write. Invalid input (NaN/Inf, values outside their physical
+range (his.ranges), wrong sizes, stale or out-of-order stamps) is dropped, counted and
+reported on /diagnostics; it never reaches the MEM, which is memoryless, so later output is
+unaffected. Stamps from the future and clock jumps follow his_ros.time_guard.
 """
 
 import time
@@ -21,6 +23,7 @@ from his.params.vehicle import DEFAULT_VEHICLE
 from his.ranges import all_finite
 from his_msgs.msg import ModeEnergy, VehicleState
 from his_ros import qos
+from his_ros.cdr import codec
 from his_ros.convert import decode_counted, fill_mode_energy_sample, stamp_ns, state_arrays
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import StepAcker
@@ -41,6 +44,10 @@ SPECS = (
     Param('qos', 'lockstep', str, 'QoS of the state/energy topics',
           choices=('lockstep', 'sensor')),
     Param('lockstep_ack', False, bool, 'publish /his/step_ack after each sample (lock-step)'),
+    Param('decimation', 1, int, 'mode path rate: compute and publish only the states whose '
+          'sample_index is a multiple of this (1 = every state; 10 = 100 Hz from a 1 kHz '
+          'plant, what the valve supervisor needs: docs/realtime.md); must be 1 with '
+          'lockstep_ack', min=1, max=1000),
     Param('input_topic', '/his/vehicle_state', str, 'VehicleState topic'),
     Param('output_topic', '/his/mode_energy', str, 'ModeEnergy topic'),
     clock_jump_param(),
@@ -51,9 +58,11 @@ SPECS = (
 
 
 def _thresholds(p):
-    """Table 3.1 needs 0 < alpha < beta."""
+    """Table 3.1 needs 0 < alpha < beta; lock-step acknowledges every sample."""
     if p['beta_J'] <= p['alpha_J']:
         return f'beta_J = {p["beta_J"]} must exceed alpha_J = {p["alpha_J"]}'
+    if p['lockstep_ack'] and p['decimation'] != 1:
+        return f'decimation = {p["decimation"]} must be 1 with lockstep_ack'
     return ''
 
 
@@ -83,7 +92,9 @@ class MemNode(Node):
                                                    'subscription'))
         self.stamps = guard_for(self, self.diag, 'VehicleState sample', p['max_age_s'])
         self.last_index = None
-        self.out = ModeEnergy()
+        self.state_codec, self.out_codec = codec(VehicleState), codec(ModeEnergy)
+        self.decimation = p['decimation']
+        self.out = self.out_codec.new()
         self.get_logger().info(
             f'MEM on {vehicle.name}: modes {", ".join(self.mem.modes.names)}; '
             f'{p["input_topic"]} -> {p["output_topic"]} ({p["qos"]})')
@@ -98,9 +109,15 @@ class MemNode(Node):
             f'dropped VehicleState sample {msg.sample_index}: {reason.replace("_", " ")}'))
 
     def on_raw_state(self, data):
-        """Deserialize here, so a corrupt payload is counted instead of vanishing."""
+        """Deserialize here, so a corrupt payload is counted instead of vanishing; with
+        ``decimation`` skip the other samples before decoding (an unreadable index is
+        decoded, and so counted)."""
         t0 = time.perf_counter()
-        msg = decode_counted(self.diag, data, VehicleState)
+        if self.decimation > 1:
+            index = self.state_codec.peek_index(data)
+            if index is not None and index % self.decimation:
+                return
+        msg = decode_counted(self.diag, data, VehicleState, fast=True)
         if msg is not None:
             self.on_state(msg, t0)
 
@@ -111,7 +128,8 @@ class MemNode(Node):
             return self._drop(zg, msg)
         if not self.stamps.accept(stamp_ns(msg.header.stamp), msg.sample_index):
             return
-        if self.last_index is not None and msg.sample_index != self.last_index + 1:
+        if self.last_index is not None and \
+                msg.sample_index != self.last_index + self.decimation:
             self.diag.count('sample_gaps', warn=(
                 f'sample index jumped from {self.last_index} to {msg.sample_index}'))
         self.last_index = msg.sample_index
@@ -120,7 +138,7 @@ class MemNode(Node):
             return self._drop('non_finite_output', msg)
         out = fill_mode_energy_sample(self.out, msg, result, self.p['alpha_J'], self.p['beta_J'])
         self.diag.record_latency(time.perf_counter() - t0, 'compute')   # payload -> result
-        self.pub.publish(out)
+        self.pub.publish(self.out_codec.pack(out))
         self.diag.count('published')
         self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
         self.acker.ack(msg.header, msg.sample_index)

@@ -58,6 +58,7 @@ from his_plant_node.messages import fill_circuit_pressures, fill_planar_measurem
 from his_plant_node.parameters import SPECS
 from his_ros import qos
 from his_ros.actuation import ActuationInput
+from his_ros.cdr import codec
 from his_ros.convert import fill_measurement, ns_to_stamp
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.lockstep import AckBarrier
@@ -114,7 +115,9 @@ class PlantNode(Node):
         self.clock_pub = pub(Clock, '/clock', 10) if self.lockstep else None
         self.barrier = AckBarrier(self, p['lockstep.participants'])
         self.fill_state = state_filler(self.plant)
-        self.state_msg, self.meas_msg = VehicleState(), SuspensionMeasurement()
+        # raw CDR out (his_ros.cdr): records filled in place, packed once per sample
+        self.state_codec, self.meas_codec = codec(VehicleState), codec(SuspensionMeasurement)
+        self.state_msg, self.meas_msg = self.state_codec.new(), self.meas_codec.new()
         self.started = None
         self.max_lag = 0.0
         if not self.lockstep:
@@ -157,13 +160,13 @@ class PlantNode(Node):
         if self.clock_pub is not None:
             self.clock_pub.publish(Clock(clock=stamp))
         self.fill_state(self.state_msg, sample, self.p['frame_id'], stamp)
-        self.state_pub.publish(self.state_msg)
+        self.state_pub.publish(self.state_codec.pack(self.state_msg))
         meas = self.plant.measurement(sample)
         fill_measurement(self.meas_msg, sample, meas, self.plant.model_id, self.p['frame_id'],
                          stamp)
         fill_planar_measurement(self.meas_msg, meas)
         self._fill_pressures(self.meas_msg)
-        self.meas_pub.publish(self.meas_msg)
+        self.meas_pub.publish(self.meas_codec.pack(self.meas_msg))
         self.diag.count('published')
         self.diag.set_value('sim_time_s', f'{sample.t:.3f}')
 

@@ -7,6 +7,9 @@ command k / the configuration of sample k have arrived.
 """
 from his_msgs.msg import CircuitConfig, ServoCommand
 from his_ros import qos
+from his_ros.cdr import codec
+
+_COMMAND = codec(ServoCommand)
 
 
 class ActuationInput:
@@ -29,8 +32,19 @@ class ActuationInput:
         self.last_index = -1
         self.last_config_index = -1
         reader = qos.READER_PROFILES[qos_name]
-        qos.subscribe(node, ServoCommand, command_topic, self._on_command, reader)
+        # the 1 kHz command stream as raw CDR (his_ros.cdr); a corrupt one is counted
+        qos.subscribe(node, ServoCommand, command_topic, self._on_raw_command, reader, raw=True)
         qos.subscribe(node, CircuitConfig, config_topic, self._on_config, reader)
+
+    def _on_raw_command(self, data):
+        try:
+            msg = _COMMAND.unpack(data)
+        except ValueError as exc:
+            self.model.counts['rejected'] += 1
+            if self.diag is not None:
+                self.diag.count('actuation_rejected', warn=f'undecodable ServoCommand: {exc}')
+            return
+        self._on_command(msg)
 
     def _on_command(self, msg):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9

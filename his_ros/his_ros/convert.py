@@ -13,18 +13,21 @@ from rclpy.serialization import deserialize_message
 from his.mem import NUM_MODES
 from his.models.state import N_Q, N_WHEELS, check_state
 from his.ranges import ACCEL_M_S2, DEFLECTION_M, channel_ok
+from his_ros.cdr import codec
 
 
-def decode_counted(diag, data, cls):
+def decode_counted(diag, data, cls, fast=False):
     """Deserialize a raw (CDR) payload of a ``raw=True`` subscription, or count why not.
 
     Every call counts ``received`` on ``diag`` (his_ros.diagnostics.NodeDiagnostics); a
     payload that does not decode as ``cls`` is counted as ``dropped_corrupt`` with a warning
     and gives None, so a corrupt message is diagnosed instead of vanishing in rclpy.
+    ``fast``: decode with :mod:`his_ros.cdr` into a record (same field names, numpy arrays)
+    instead of an rclpy message (a third of the cost, no rclpy object).
     """
     diag.count('received')
     try:
-        return deserialize_message(data, cls)
+        return codec(cls).unpack(data) if fast else deserialize_message(data, cls)
     except Exception as exc:  # noqa: BLE001 - any decode failure is a dropped sample
         diag.count('dropped_corrupt', warn=f'dropped an undecodable {cls.__name__} '
                    f'({len(data)} bytes): {exc}')

@@ -40,8 +40,12 @@ class StepAcker:
         A new message each time: callbacks of a multi-threaded executor may ack at once.
         """
         if self.pub is not None:
-            self.pub.publish(StepAck(header=header, node_name=self.name,
-                                     sample_index=sample_index))
+            msg = StepAck(node_name=self.name, sample_index=sample_index)
+            # the header of an rclpy message or of a his_ros.cdr record
+            msg.header.stamp.sec, msg.header.stamp.nanosec = (header.stamp.sec,
+                                                              header.stamp.nanosec)
+            msg.header.frame_id = header.frame_id
+            self.pub.publish(msg)
 
 
 class AckBarrier:

@@ -42,7 +42,7 @@ import numpy as np
 
 from his.errors import ParameterError
 from his.hydraulics.cylinders import CylinderSet
-from his.hydraulics.pressure_unit import PressureControlUnit
+from his.hydraulics.pressure_unit import LOAD_CAPACITANCE, PressureControlUnit
 from his.hydraulics.valves import DirectionalValveSet
 from his.ranges import FORCE_N, PRESSURE_PA, within
 
@@ -162,6 +162,54 @@ class ActuatorModel:
             return 0.0, np.zeros(4)
         return pressure, force
 
+    def _rk4(self, x, held, sd, t0, dt):
+        """One RK4 step of the servo state (2,) over [t0, t0 + dt] with the command ``held``
+        (Pa) and the strut rates ``sd`` (4,) [m/s] (None = eq 7.15 alone) held.
+
+        The flow-limited right-hand side is
+        :meth:`~his.hydraulics.pressure_unit.PressureControlUnit.derivatives_with_flow`
+        with ``q_load = (a s_dot) . pattern(tau)``, written out on Python floats for the
+        two-state unit (the plant calls it at 1 kHz; a numpy call per stage cost more than
+        the arithmetic). tests/unit/hydraulics/test_actuator.py checks it against the
+        numpy form to 1e-12.
+        """
+        pcu = self.pcu
+        (a00, a01), (a10, a11) = pcu.A.tolist()
+        b0, b1 = pcu.B[:, 0].tolist()
+        c0, c1 = pcu.C[0].tolist()
+        lim, qmax = pcu.limits.dp_max, pcu.limits.flow_max
+        u = min(max(float(held), -lim), lim)
+        cap, cc = LOAD_CAPACITANCE, c0 * c0 + c1 * c1
+        if sd is None:
+            loads = None
+        else:
+            asd = self.area * sd
+            loads = [float(self.valves.pattern(tau) @ asd) for tau in (t0, t0 + dt / 2, t0 + dt)]
+
+        def f(x0, x1, q_load):
+            d0 = a00 * x0 + a01 * x1 + b0 * u
+            d1 = a10 * x0 + a11 * x1 + b1 * u
+            if q_load is None:
+                return d0, d1
+            rate = c0 * d0 + c1 * d1                # pressure rate eq 7.15 asks for (Pa/s)
+            q_v = min(max(cap * rate + q_load, -qmax), qmax)
+            actual = (q_v - q_load) / cap
+            p = c0 * x0 + c1 * x1
+            if abs(p) >= lim and actual * p > 0:
+                actual = 0.0                        # relief valve: the excess flow bypasses
+            if actual != rate:
+                d0 += (actual - rate) * c0 / cc
+                d1 += (actual - rate) * c1 / cc
+            return d0, d1
+        q0, qh, q1 = (None, None, None) if loads is None else loads
+        x0, x1 = float(x[0]), float(x[1])
+        k1 = f(x0, x1, q0)
+        k2 = f(x0 + dt / 2 * k1[0], x1 + dt / 2 * k1[1], qh)
+        k3 = f(x0 + dt / 2 * k2[0], x1 + dt / 2 * k2[1], qh)
+        k4 = f(x0 + dt * k3[0], x1 + dt * k3[1], q1)
+        return np.array([x0 + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+                         x1 + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])])
+
     def forces(self, t, s_dot=None):
         """Corner forces f_act (4,) [N] at plant time t (s), advancing the servo/valve model.
 
@@ -191,19 +239,7 @@ class ActuatorModel:
             pattern = np.asarray(_PATTERNS.get(self.config, (0, 0, 0, 0)), dtype=float)
             return self.area * self.dp * pattern
         if dt > 0:   # RK4 of eq 7.15 with the previous command held over [t_prev, t]
-            x, held, sd, t0 = self.x_pcu, self.p_held, self.s_dot_held, t - dt
-            if sd is None:
-                def f(x, tau):
-                    return self.pcu.derivatives(x, held)
-            else:        # flow-limited servo: load flow of the struts, pattern at tau
-                def f(x, tau):
-                    q_load = float(self.area * self.valves.pattern(tau) @ sd)
-                    return self.pcu.derivatives_with_flow(x, held, q_load)[0]
-            k1 = f(x, t0)
-            k2 = f(x + dt / 2 * k1, t0 + dt / 2)
-            k3 = f(x + dt / 2 * k2, t0 + dt / 2)
-            k4 = f(x + dt * k3, t)
-            self.x_pcu = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            self.x_pcu = self._rk4(self.x_pcu, self.p_held, self.s_dot_held, t - dt, dt)
         self.p_held = pressure       # zero-order hold from t on (causal: acts after t)
         self.s_dot_held = s_dot      # the strut rates at t, held over the next interval
         self.dp = self.pcu.output(self.x_pcu)
