@@ -105,6 +105,9 @@ recorder:
     bag_path: bags/closed_loop_realtime
     overwrite: true
     qos: sensor
+    # reliable readers for how the run ends: a recorder starved on a loaded machine drops
+    # best-effort 1 kHz data, never the final RunStatus or the last diagnostics
+    reliable_topics: ['/his/run_status', '/diagnostics', '/his/supervisor_transition']
     topics:
       - /his/vehicle_state=his_msgs/msg/VehicleState
       - /his/suspension_measurement=his_msgs/msg/SuspensionMeasurement

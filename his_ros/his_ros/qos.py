@@ -41,6 +41,12 @@ LOCKSTEP_READER = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE,
                              history=HistoryPolicy.KEEP_LAST, depth=1000)
 
+#: Reliable volatile reader for low-rate status and event topics in a best-effort stack (the
+#: recorder's ``reliable_topics``): matches STATUS, ACK and default (reliable) writers.
+EVENT_READER = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE,
+                          history=HistoryPolicy.KEEP_LAST, depth=100)
+
 PROFILES = {'lockstep': LOCKSTEP, 'sensor': SENSOR}
 READER_PROFILES = {'lockstep': LOCKSTEP_READER, 'sensor': SENSOR}
 

@@ -42,6 +42,10 @@ SPECS = (
           "all offer it (so samples published before the match are still recorded, as "
           "ros2 bag record adapts to offered QoS), else volatile",
           choices=('auto', 'volatile', 'transient_local')),
+    Param('reliable_topics', [''], 'str[]', "topics read with a reliable reader whatever "
+          "'qos' says (volatile, keep last 100): the low-rate status and event topics of a "
+          "best-effort real-time stack (/his/run_status, /diagnostics), so a recorder that "
+          "falls behind the 1 kHz data still records how the run ended; empty = none"),
     Param('overwrite', False, bool, 'replace an existing bag at bag_path'),
     Param('chunk_size_bytes', 1024 * 1024, int, 'MCAP chunk size (bytes)', min=1024,
           max=256 * 1024 * 1024),
@@ -123,6 +127,8 @@ class RecorderNode(Node):
 
     def _reader_qos(self, topic):
         profile = qos.READER_PROFILES[self.p['qos']]
+        if topic in self.p['reliable_topics'] and self.p['qos'] != 'lockstep':
+            return qos.EVENT_READER
         if self.p['qos'] != 'lockstep':
             return profile
         durability = self.p['durability']

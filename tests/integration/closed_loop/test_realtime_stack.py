@@ -17,7 +17,6 @@ readable; never latency figures.
   decays to zero with the servo's 68 Hz dynamics).
 """
 
-import os
 import subprocess
 import time
 
@@ -121,17 +120,12 @@ def rt_run(request, ros_env, tmp_path_factory):
     ('idle') and with a busy loop on every core ('cpu_hog', stackutil.cpu_hog): the nodes
     ask SCHED_FIFO, so the loop keeps its samples against normal-priority load; where
     SCHED_FIFO is refused the hog case is skipped, since the stack then needs the CPU share
-    the hog takes."""
+    the hog takes. The checks are behaviour only (rt_bag), so both hold however late the
+    plant runs (passed at load average 19 on the 2-core machine, issue 14)."""
     bag = tmp_path_factory.mktemp(f'realtime_{request.param}') / 'bag'
     if request.param == 'idle':
         # exit 0 = every node of the stack exited 0 (the launcher reports each exit code)
         return bag, launch_and_read(STACK, bag, ros_env, DURATION_S, timeout=300)
-    if os.environ.get('HIS_TEST_CPU_HOG') != '1':
-        # opt-in: it passed 7 of 9 runs on the 2-core machine, but with other test suites
-        # running beside it the recorder lost the end of the run (1569 of 2001 samples, no
-        # FINISHED status): issue 14's CPU budget is not met yet
-        pytest.skip('CPU-hog run is opt-in (HIS_TEST_CPU_HOG=1) until the loop fits its '
-                    'CPU budget (issue 14)')
     ok, why = realtime_scheduling_available()
     if not ok:
         pytest.skip(why)
@@ -141,18 +135,13 @@ def rt_run(request, ros_env, tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def rt_bag(rt_run):
-    """The run's (messages, log); skipped, with the counts, where the recorder lost the end
-    of the run (no FINISHED RunStatus in the bag): on this 2-core machine the loop does not
-    yet fit its CPU budget (issue 14), and a best-effort recorder then drops the last
-    samples. Every node must still have exited 0 (launch_and_read asserts it)."""
-    msgs, log = rt_run[1]
-    status = msgs.get('/his/run_status', [])
-    if not status or status[-1].state != 2:
-        pytest.skip(f'recorder lost the end of the run (last RunStatus '
-                    f'{status[-1].state if status else None}, '
-                    f'{len(msgs.get("/his/vehicle_state", []))} of {N} states): CPU budget, '
-                    'issue 14')
-    return msgs, log
+    """The run's (messages, log). The recorder reads /his/run_status, /diagnostics and
+    /his/supervisor_transition with reliable readers (``reliable_topics`` in
+    config/closed_loop_realtime.yaml), so the FINISHED status and the plant's last
+    diagnostics are in the bag however many best-effort 1 kHz samples a starved recorder
+    drops (issue 14: on a loaded 2-core machine it lost the end of the run). Every node must
+    have exited 0 (launch_and_read asserts it)."""
+    return rt_run[1]
 
 
 def test_peers_read_the_realtime_bag(rt_run):
