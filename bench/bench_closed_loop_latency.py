@@ -33,7 +33,11 @@ his_ros/live_view_node (normal scheduling, default rate 50 Hz per topic) and a F
 WebSocket client (his.live.client) subscribed to every channel it serves, reading all the
 time. Target (issue 19): the loop p99 with the view at most 10 % above the one without.
 
-Targets (issue 5): p99 < 3 ms in real time, no misses in lock-step. Everything runs in a
+Targets (issue 5): p99 < 3 ms in real time, no misses in lock-step; issue 14: mode path p99
+< 5 ms. With ``--mem-decimation`` (default 10, as config/closed_loop_realtime.yaml) mem_node
+takes every 10th state in the real-time phases (mode path at 100 Hz). Each phase reports
+the CPU share and the µs of CPU per published sample of every child (``cpu_us_per_sample``;
+the echo phase gives the baseline of the same run) and the load average. Everything runs in a
 private ROS domain; children get SIGINT, then SIGKILL after a grace period.
 
 Run: ``source env.sh && python bench/bench_closed_loop_latency.py [--duration 10] [--json]``
@@ -58,6 +62,7 @@ from his.control.gains import shipped_gains_path
 
 HERE = Path(__file__).resolve().parent
 TARGET_P99_MS = 3.0
+TARGET_MODE_P99_MS = 5.0     # issue 14: state -> CircuitConfig (the valves switch in 40 ms)
 VIEW_P99_RISE = 0.10         # issue 19: the live view may raise the loop p99 by 10 % at most
 
 
@@ -151,6 +156,7 @@ def children_for(phase, a, env, logdir):
     publish = 'every_update' if phase == 'lockstep' else a.supervisor_publish
     return [
         Child('mem', ['mem_node', '--ros-args', '-r', '__node:=mem', '-p', 'max_age_s:=0.0',
+                      '-p', f'decimation:={1 if phase == "lockstep" else a.mem_decimation}',
                       *common, *ack, *mode_prio], env, logdir),
         Child('supervisor', ['valve_supervisor_node', '--ros-args', '-r', '__node:=supervisor',
                              '-p', 'update_on:=mode_energy', '-p', 'watchdog_s:=0.0',
@@ -290,6 +296,9 @@ def run_phase(phase, a, env, logdir, running):
         cpu = {k.name: round(100 * (cpu_s(k.proc.pid) - cpu0[k.name]) / ((t_end - t0) / 1e9))
                for k in kids}
         cpu['bench'] = round(100 * (cpu_s(os.getpid()) - cpu0['bench']) / ((t_end - t0) / 1e9))
+        # µs of CPU per published sample (the CPU budget of issue 14, bench_cpu_budget.py)
+        cpu_us = {k.name: round((cpu_s(k.proc.pid) - cpu0[k.name]) / total * 1e6, 1)
+                  for k in kids}
         until = time.monotonic() + a.drain
         while time.monotonic() < until and ((t_cmd < 0) | ((t_cfg < 0) & per_sample_cfg)).any():
             time.sleep(0.05)
@@ -328,8 +337,8 @@ def run_phase(phase, a, env, logdir, running):
            'config_ms': cfg_ms, 'configs': n_cfg,
            'supervisor_publish': 'every_update' if per_sample_cfg else 'on_change',
            'rate_hz': float(meas.sum() / ((t_end - t_pub[n_warm]) / 1e9)),
-           'exit_codes': codes, 'cpu_pct': cpu,
-           'load_avg_1min': os.getloadavg()[0]}
+           'exit_codes': codes, 'cpu_pct': cpu, 'cpu_us_per_sample': cpu_us,
+           'load_avg_1min': os.getloadavg()[0], 'load_avg': [round(v, 2) for v in os.getloadavg()]}
     if viewer is not None:
         out['view_messages_received'] = viewer.received
         out['view_client_error'] = viewer.error
@@ -349,7 +358,8 @@ def show(r):
           f'loop ms p50 {lp["p50"]:.3f} p99 {lp["p99"]:.3f} max {lp["max"]:.2f}; command p50 '
           f'{c["p50"]:.3f} p99 {c["p99"]:.3f}; config ({r["configs"]} msgs, '
           f'{r["supervisor_publish"]}) p50 {g["p50"]:.3f} p99 {g["p99"]:.3f}; '
-          f'{miss}; CPU % {r["cpu_pct"]}; load {r["load_avg_1min"]:.1f}; exit '
+          f'{miss}; CPU % {r["cpu_pct"]}; CPU us/sample {r["cpu_us_per_sample"]}; load '
+          f'{r["load_avg"]}; exit '
           f'{r["exit_codes"]}', flush=True)
 
 
@@ -378,6 +388,9 @@ def main(argv=None):
     ap.add_argument('--mode-priority', type=int, default=0,
                     help='real-time phase: SCHED_FIFO priority of mem and supervisor (0 = the '
                          'same as --sched-priority)')
+    ap.add_argument('--mem-decimation', type=int, default=10,
+                    help='real-time phases: mem_node decimation (10 = mode path at 100 Hz, as '
+                         'config/closed_loop_realtime.yaml; 1 = every sample)')
     ap.add_argument('--gains', default=None, help='active_his gains file (default: shipped)')
     ap.add_argument('--phases', default='echo,realtime,lockstep')
     ap.add_argument('--view', action='store_true',
@@ -432,8 +445,8 @@ def main(argv=None):
         base = results.get('echo', {}).get('loop_ms', {}).get('p99', float('nan'))
         print(f'target real-time loop p99 < {TARGET_P99_MS} ms: {"PASS" if ok else "FAIL"} '
               f'({r["loop_ms"]["p99"]:.3f} ms; echo baseline p99 {base:.3f} ms)')
-        okc = r['config_ms']['p99'] < TARGET_P99_MS
-        print(f'real-time mode path (state -> CircuitConfig) p99 < {TARGET_P99_MS} ms: '
+        okc = r['config_ms']['p99'] < TARGET_MODE_P99_MS
+        print(f'real-time mode path (state -> CircuitConfig) p99 < {TARGET_MODE_P99_MS} ms: '
               f'{"PASS" if okc else "FAIL"} ({r["config_ms"]["p99"]:.3f} ms over '
               f'{r["configs"]} CircuitConfig, {r["supervisor_publish"]})')
     if 'realtime_view' in results:

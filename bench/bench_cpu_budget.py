@@ -15,9 +15,10 @@ Two phases in one run, each with fresh child processes in a private ROS domain:
 
 Figures per node (``cpu`` section): CPU share of a core over the run window, µs of CPU per
 1 kHz plant sample (the budget: the whole loop at most 1.2 cores = 1200 µs per sample), and
-µs per message handled (messages in + out of the node, counted per topic from the bag the
-recorder wrote and from the node's /diagnostics counters), next to the echo's µs per message
-(1 in + 1 out) of the same run. Per topic stream (``topics``): messages recorded and rate.
+µs per message taken in (the node's own /diagnostics counters: plant samples published,
+mem and controller states received, supervisor mode samples, recorder messages recorded),
+next to the echo's µs per message (1 in + 1 out) of the same run. Per topic stream
+(``topics``): messages recorded in the bag and their rate.
 Latencies (this process's arrival time against the stamp, which is the wall-clock due time
 of the plant sample the message was computed from): the servo loop (ServoCommand) and the
 mode path (CircuitConfig), p50/p99/max. Loop health from the last /diagnostics: plant
@@ -48,16 +49,6 @@ from benchutil import BenchError, Child, cpu_s, percentiles
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 LOOP_NODES = ('plant', 'mem', 'supervisor', 'controller', 'recorder')
-#: per node: (topics in, topics out) whose message counts (from the bag) it handles
-STREAMS = {
-    'plant': (('/his/servo_command', '/his/circuit_config'),
-              ('/his/vehicle_state', '/his/suspension_measurement')),
-    'mem': (('/his/vehicle_state',), ('/his/mode_energy',)),
-    'nn': (('/his/vehicle_state', '/his/suspension_measurement'), ('/his/mode_ratio_estimate',)),
-    'supervisor': (('/his/mode_energy', '/his/controller_status'), ('/his/circuit_config',)),
-    'controller': (('/his/vehicle_state', '/his/circuit_config'),
-                   ('/his/servo_command', '/his/controller_status')),
-}
 TARGETS = {'overrun_pct': 0.1, 'late_pct': 0.1, 'servo_p99_ms': 3.0, 'mode_p99_ms': 5.0,
            'cores': 1.2}
 

@@ -28,4 +28,5 @@ run bench_car10dof.py
 run bench_nn_node_latency.py --duration "$duration"
 run bench_lmi_design.py --repeats "$repeats"
 run bench_closed_loop_latency.py --duration "$duration"
+run bench_cpu_budget.py --duration "$duration"
 run bench_rig_bridge.py --duration 10
