@@ -1,13 +1,17 @@
 #!/usr/bin/env python3
 """CPU budget of the real-time stack: CPU time per sample of every node, next to the echo node.
 
-Two phases in one run, each with fresh child processes in a private ROS domain:
+Phases in one run (``--phases``, default ``echo,checks,stack``), each with fresh child
+processes in a private ROS domain:
 
 1. ``echo`` (baseline): ``bench/echo_node.py`` relays VehicleState; this process publishes
    VehicleState at ``--rate`` (1 kHz) on a paced loop for ``--duration`` s. The echo's
    figure is the cost of one rclpy message in and one out with no work (its CPU / the
    messages it echoed).
-2. ``stack``: ``his launch STACK --set plant.duration_s=<duration>`` (default
+2. ``checks``: µs of CPU per call of the per-sample checks of the 1 kHz callbacks, in this
+   process (:func:`checks_phase`: his_ros.time_guard, his.models.state.check_state,
+   his.ranges on a ServoCommand).
+3. ``stack``: ``his launch STACK --set plant.duration_s=<duration>`` (default
    ``stacks/closed_loop_realtime.yaml``, the plant at 1 kHz on the wall clock). This process
    reads ``/his/run_status``, ``/his/servo_command``, ``/his/circuit_config`` and
    ``/diagnostics``; it reads each node's CPU (user + system, ``/proc/PID/stat``) every
@@ -126,6 +130,48 @@ def echo_phase(a, env, logdir):
     return {'published': n, 'echoed': len(got), 'cpu_s': cpu,
             'cores': cpu / ((w1 - w0) * 1e-9),
             'us_per_message_in_out': cpu / max(len(got), 1) * 1e6, 'exit_code': code}
+
+
+def checks_phase(n=20000):
+    """µs of CPU per call of the per-sample checks of the 1 kHz callbacks, in this process:
+    the time rule (his_ros.time_guard.StampGuard.accept, stream rule and clock rule against
+    an rclpy clock), the state range check of mem_node and the controller
+    (his.models.state.check_state, his.ranges) and the ServoCommand range check of the plant
+    (his.ranges.within on force and pressure, ActuatorModel.set_command)."""
+    from collections import Counter
+
+    from rclpy.clock import Clock
+
+    from his.models.state import check_state
+    from his.ranges import FORCE_N, PRESSURE_PA, within
+    from his_ros.time_guard import StampGuard
+
+    class Diag:
+        def __init__(self):
+            self.counters = Counter()
+
+        def count(self, key, n=1, warn=None):
+            self.counters[key] += n
+
+        def set_value(self, key, value):
+            pass
+    clock = Clock()
+    stream = StampGuard(Diag(), 'bench')
+    rule = StampGuard(Diag(), 'bench', max_age_s=1.0, clock=clock)
+    q, z, f = np.zeros(7), np.zeros(4), np.zeros(4)
+    t0 = clock.now().nanoseconds
+    out = {}
+
+    def timed(name, fn):
+        c = time.process_time()
+        for k in range(n):
+            fn(k)
+        out[name] = round((time.process_time() - c) / n * 1e6, 2)
+    timed('time_guard_stream_us', lambda k: stream.accept(t0 + k * 1_000_000, k))
+    timed('time_guard_clock_us', lambda k: rule.accept(clock.now().nanoseconds, k))
+    timed('check_state_us', lambda k: check_state(q, q, z, z))
+    timed('command_ranges_us', lambda k: (within(f, FORCE_N).all(), within(1e5, PRESSURE_PA)))
+    return out
 
 
 class CpuSampler(threading.Thread):
@@ -285,7 +331,7 @@ def main(argv=None):
     ap.add_argument('--dt-ms', type=float, default=1.0, help="the stack's plant step (ms)")
     ap.add_argument('--stack', default=str(REPO / 'stacks' / 'closed_loop_realtime.yaml'))
     ap.add_argument('--set', action='append', default=[], help='extra his launch --set')
-    ap.add_argument('--phases', default='echo,stack')
+    ap.add_argument('--phases', default='echo,checks,stack')
     ap.add_argument('--startup-timeout', type=float, default=90.0)
     ap.add_argument('--domain-id', type=int, default=None)
     ap.add_argument('--json', action='store_true')
@@ -299,7 +345,7 @@ def main(argv=None):
     from rclpy.signals import SignalHandlerOptions
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     res = {'bench': 'cpu_budget', 'cpu_model': cpu_model(), 'load_avg_start': load_avg(),
-           'duration_s': a.duration, 'stack': a.stack, 'set': a.set, 'logs': logdir}
+           'duration_s': a.duration, 'stack_file': a.stack, 'set': a.set, 'logs': logdir}
     print(f'# CPU budget: {res["cpu_model"]}; load average {res["load_avg_start"]}; '
           f'{a.duration:g} s per phase; ROS_DOMAIN_ID {domain}; logs {logdir}', flush=True)
     code = 0
@@ -309,6 +355,9 @@ def main(argv=None):
             print(f'echo: {e["echoed"]}/{e["published"]} echoed, {e["cores"]:.3f} cores, '
                   f'{e["us_per_message_in_out"]:.1f} us CPU per message (1 in + 1 out)',
                   flush=True)
+        if 'checks' in a.phases:
+            res['checks'] = checks_phase()
+            print(f'checks (us of CPU per call): {res["checks"]}', flush=True)
         if 'stack' in a.phases:
             res['stack'] = s = stack_phase(a, env, logdir)
     except BenchError as exc:

@@ -44,7 +44,7 @@ from his.errors import ParameterError
 from his.hydraulics.cylinders import CylinderSet
 from his.hydraulics.pressure_unit import LOAD_CAPACITANCE, PressureControlUnit
 from his.hydraulics.valves import DirectionalValveSet
-from his.ranges import FORCE_N, PRESSURE_PA, within
+from his.ranges import FORCE_N, PRESSURE_PA
 
 #: Defaults of the plant's ``actuation.*`` parameters (plant_node specs, offline loop).
 ACTUATION_DEFAULTS = {'enabled': False, 'architecture': 'active_his', 'hydraulics': 'auto',
@@ -130,9 +130,12 @@ class ActuatorModel:
         """Hold a ServoCommand (stamp in s). Non-finite values, and values outside the ranges
         of :mod:`his.ranges`, are rejected (returns False)."""
         force = np.asarray(force, dtype=float).reshape(-1)
-        # NaN, Inf and absurd finite values (his.ranges) are rejected before the dynamics
-        if force.shape != (4,) or not within(force, FORCE_N).all() \
-                or not within(pressure, PRESSURE_PA) or not math.isfinite(t_stamp):
+        # NaN, Inf and absurd finite values (his.ranges) are rejected before the dynamics;
+        # the bounds compared on floats (NaN compares False): a numpy call per bound cost
+        # more than the check at 1 kHz
+        (f_lo, f_hi), (p_lo, p_hi) = FORCE_N, PRESSURE_PA
+        if force.shape != (4,) or not all(f_lo <= v <= f_hi for v in force.tolist()) \
+                or not p_lo <= float(pressure) <= p_hi or not math.isfinite(t_stamp):
             self.counts['rejected'] += 1
             return False
         self.command = (float(t_stamp), int(sample_index), bool(enabled), float(pressure), force)
