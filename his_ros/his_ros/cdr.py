@@ -39,6 +39,8 @@ _PRIM = {'double': ('d', 8, np.float64), 'float': ('f', 4, np.float32),
 _ARRAY = re.compile(r'^([a-z0-9]+)\[(\d+)\]$')
 #: encapsulation header of plain CDR, little endian (rmw_fastrtps)
 CDR_LE = b'\x00\x01\x00\x00'
+#: string-length layouts kept per type (a stream has one; a bound against a hostile one)
+_MAX_LAYOUTS = 64
 
 
 def _message_class(type_name):
@@ -101,6 +103,8 @@ class Codec:
             pad = -off % min(size, 8)
             fmt.append(f'{pad}x{count}{code}')
             off += pad + size * count
+        if len(self._structs) >= _MAX_LAYOUTS:     # a stream of ever-new string lengths
+            self._structs.clear()
         st = self._structs[lengths] = struct.Struct(''.join(fmt))
         return st
 
