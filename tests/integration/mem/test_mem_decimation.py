@@ -14,7 +14,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import serialize_message
-from stackutil import spin_until, vehicle_state
+from stackutil import STARTUP_S, spin_until, vehicle_state
 
 from his.mem import MotionModeEnergy
 from his.models import build_model
@@ -42,7 +42,7 @@ def test_decimated_mode_path_publishes_every_tenth_state(in_domain):
                 if st.name == '/mem_dec':
                     diag.update({kv.key: kv.value for kv in st.values})
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 30), \
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0, STARTUP_S), \
             'mem_node did not subscribe'
         spin_until(node, lambda: False, 1.0)            # the output reader matches too
         rng = np.random.default_rng(11)

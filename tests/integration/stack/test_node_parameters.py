@@ -17,7 +17,7 @@ import pytest
 import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
-from stackutil import spin_until, start_node, stop_node, vehicle_state
+from stackutil import STARTUP_S, spin_until, start_node, stop_node, vehicle_state
 
 from his.mem import MotionModeEnergy
 from his.models import build_model
@@ -34,7 +34,7 @@ def _double(name, value):
                                                      double_value=value))
 
 
-def _call(node, client, request, timeout=20.0):
+def _call(node, client, request, timeout=STARTUP_S):
     assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not offered'
     future = client.call_async(request)
     end = time.monotonic() + timeout
@@ -80,14 +80,14 @@ def test_set_parameters_service_retunes_refuses_and_describes(mem_proc):
         node.create_subscription(ModeEnergy, '/his/mode_energy',
                                  lambda m: out.__setitem__(m.sample_index, m),
                                  qos.LOCKSTEP_READER)
-        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 30)
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0, STARTUP_S)
         mem_model = build_model(load_vehicle('suv_table3_2'))
 
         def sample(index, alpha, beta):
             msg = vehicle_state(index, node.get_clock().now().nanoseconds,
                                 np.random.default_rng(index))
             pub.publish(msg)
-            assert spin_until(node, lambda: index in out, 20), f'no ModeEnergy {index}'
+            assert spin_until(node, lambda: index in out, 60), f'no ModeEnergy {index}'
             X, zg = state_arrays(msg)
             ref = MotionModeEnergy(mem_model, alpha=alpha, beta=beta).compute_one(X, zg)
             got = out[index]

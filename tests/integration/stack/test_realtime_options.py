@@ -15,7 +15,7 @@ import time
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from stackutil import random_gains, start_node, stop_node
+from stackutil import STARTUP_S, random_gains, start_node, stop_node
 
 from his.mem.modes import mode_index
 from his_msgs.msg import (
@@ -38,7 +38,7 @@ def _spin(node, seconds):
         rclpy.spin_once(node, timeout_sec=max(0.0, end - time.monotonic()))
 
 
-def _wait_matched(node, pub, n, timeout=30.0):
+def _wait_matched(node, pub, n, timeout=STARTUP_S):
     end = time.monotonic() + timeout
     while pub.get_subscription_count() < n and time.monotonic() < end:
         _spin(node, 0.05)

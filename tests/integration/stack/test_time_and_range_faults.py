@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from stackutil import nonfinite_fields, start_node, stop_node
+from stackutil import STARTUP_S, nonfinite_fields, start_node, stop_node
 
 from his_msgs.msg import (
     CircuitConfig,
@@ -56,7 +56,7 @@ def _session(env, tmp_path, argv, name, pubs, subs):
         for topic, (cls, profile) in subs.items():
             node.create_subscription(cls, topic, got[topic].append, profile)
         out = {t: node.create_publisher(cls, t, profile) for t, (cls, profile) in pubs.items()}
-        end = time.monotonic() + 90            # node start-up on a loaded machine
+        end = time.monotonic() + STARTUP_S     # node start-up on a loaded machine
         while time.monotonic() < end and not all(p.get_subscription_count() for p in
                                                  out.values()):
             rclpy.spin_once(node, timeout_sec=0.05)
