@@ -25,10 +25,13 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
+from his.rig.auth import write_key
 from his.rig.bridge import RigBridge
 from his.rig.drivers.udp import UdpDriver
 from his.rig.fake_rig import free_udp_ports
@@ -77,13 +80,22 @@ def summary(name, jit, overruns, cost=None, extra=None):
     return row
 
 
+def _key_file():
+    """A fresh rig-link key (protocol 3.0 authenticates every datagram), mode 0600."""
+    path = Path(tempfile.mkdtemp(prefix='his_bench_key_')) / 'rig.key'
+    write_key(path)
+    return str(path)
+
+
 def core_phase(duration):
     rig_port, local_port = free_udp_ports(2)
+    key = _key_file()
     rig = subprocess.Popen([sys.executable, '-m', 'his.rig.fake_rig', '--listen',
                             f'127.0.0.1:{rig_port}', '--send-to', f'127.0.0.1:{local_port}',
-                            '--rate-hz', str(RATE_HZ), '--duration', str(duration + 5)])
+                            '--rate-hz', str(RATE_HZ), '--duration', str(duration + 5),
+                            '--key-file', key])
     drv = UdpDriver()
-    drv.on_configure({'rig_port': rig_port, 'local_port': local_port})
+    drv.on_configure({'rig_port': rig_port, 'local_port': local_port, 'key_file': key})
     br = RigBridge(drv, RigLimits(), Watchdog(period_s=0.05), 1 / RATE_HZ, 2000.0)
     br.activate(time.monotonic_ns())
     cmd = CommandFrame(mode=MODE_ACTIVE)
@@ -113,6 +125,7 @@ def node_phase(duration):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     rig_port, local_port = free_udp_ports(2)
+    key = _key_file()
     env = dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 100),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
@@ -120,11 +133,12 @@ def node_phase(duration):
                            '-p', 'driver:=udp', '-p', f'rate_hz:={RATE_HZ}',
                            '-p', f'udp.rig_port:={rig_port}',
                            '-p', f'udp.local_port:={local_port}',
-                           '-p', 'qos:=sensor', '-p', 'applied_every:=10'], env=env,
+                           '-p', 'qos:=sensor', '-p', 'applied_every:=10',
+                           '-p', f'udp.key_file:={key}'], env=env,
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rig = subprocess.Popen([sys.executable, '-m', 'his.rig.fake_rig', '--listen',
                             f'127.0.0.1:{rig_port}', '--send-to', f'127.0.0.1:{local_port}',
-                            '--rate-hz', str(RATE_HZ)], env=env)
+                            '--rate-hz', str(RATE_HZ), '--key-file', key], env=env)
     rclpy.init()
     node = rclpy.create_node('rig_bench_probe')
     diag = {}

@@ -278,6 +278,8 @@ class RigBridgeNode(Node):
         d.set_value('link_delay_ms', f'{st.last_delay_ns / 1e6:.2f}')
         for k, v in getattr(self.driver, 'drops', {}).items():
             d.set_value(f'{self.driver.name}_drop_{k}', v)
+        if getattr(self.driver, 'last_auth_error', ''):     # udp: why the last tag failed
+            d.set_value('link_last_auth_error', self.driver.last_auth_error)
         for k, v in self.bridge.limiter.counts.items():
             d.set_value(f'limit_{k}', v)
         for k, v in self.bridge.watchdog.trips.items():

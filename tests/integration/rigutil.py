@@ -6,7 +6,9 @@ Ports, processes and bags: :mod:`stackutil` and :func:`his.rig.fake_rig.free_udp
 
 import json
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -27,9 +29,29 @@ def recorder_cmd(bag):
             '-p', 'overwrite:=true', '-p', 'qos:=lockstep', '-p', f'topics:={topics}']
 
 
+_KEY = []
+
+
+def rig_key_file():
+    """A rig-link key file (his.rig.auth, mode 0600) shared by the bridge and the fake rig
+    of this test session (protocol 3.0 authenticates every datagram)."""
+    if not _KEY:
+        from his.rig.auth import write_key
+        path = Path(tempfile.mkdtemp(prefix='his_rig_key_')) / 'rig.key'
+        write_key(path)
+        _KEY.append(path)
+    return _KEY[0]
+
+
+def bridge_key_args():
+    """``-p udp.key_file:=...`` for a rig_bridge_node command line (driver udp)."""
+    return ['-p', f'udp.key_file:={rig_key_file()}']
+
+
 def fake_rig_cmd(listen, send_to, log, faults=(), rate_hz=200.0, extra=()):
     cmd = [sys.executable, '-m', 'his.rig.fake_rig', '--listen', f'127.0.0.1:{listen}',
-           '--send-to', f'127.0.0.1:{send_to}', '--rate-hz', str(rate_hz), '--log', str(log)]
+           '--send-to', f'127.0.0.1:{send_to}', '--rate-hz', str(rate_hz), '--log', str(log),
+           '--key-file', str(rig_key_file())]
     for f in faults:
         cmd += ['--fault', f]
     return cmd + list(extra)

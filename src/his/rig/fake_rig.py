@@ -2,13 +2,17 @@
 
     python -m his.rig.fake_rig --listen 127.0.0.1:47001 --send-to 127.0.0.1:47002 \\
         [--rate-hz 500] [--fault KIND@START[+DURATION][:PARAM] ...] [--log events.jsonl] \\
-        [--duration S] [--transport udp|can --can-interface udp_multicast --can-channel CH]
+        --key-file rig.key [--duration S] \\
+        [--transport udp|can --can-interface udp_multicast --can-channel CH]
 
 The rig side of docs/rig-udp-protocol.md: it receives command frames, moves six
 simulated actuators towards their set-points (at most 0.4 m/s), drives a 7-DOF vehicle
 (his.sim.LinearPlant, default thesis Table 3.2 SUV) with the four posts as the road and
 sends its sensor frames at ``--rate-hz``, plus heartbeats at 20 Hz. Like the real rig PC
 it has its own watchdog: no valid command for ``--rig-timeout-s`` -> hold (safe).
+Over UDP every datagram is authenticated (protocol 3.0, HMAC-SHA256 with the key of
+``--key-file``, his.rig.auth): a datagram with a bad or missing tag, or one not bound to
+this rig's link epoch, never moves the actuators; each is counted in ``rx_errors``.
 
 Faults (START, DURATION in s after the first command received; DURATION omitted = to
 the end): ``loss[:p]`` drop sensor frames with probability p (default 1; heartbeats
@@ -39,6 +43,7 @@ from his.models import build_model
 from his.params import load_vehicle
 from his.params.vehicle import DEFAULT_VEHICLE
 from his.rig import protocol as proto
+from his.rig.auth import load_key
 from his.rig.drivers.can import CanRigTransport
 from his.rig.frames import (
     MODE_ACTIVE,
@@ -101,32 +106,37 @@ def _addr(text):
 class UdpTransport:
     """Rig side of the UDP protocol."""
 
-    def __init__(self, listen, send_to):
+    def __init__(self, listen, send_to, key):
+        self.key = key                          # his.rig.auth.LinkKey
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(listen)
         self.sock.setblocking(False)
         self.peer = send_to
         self.seq = {proto.TYPE_SENSOR: 0, proto.TYPE_HEARTBEAT: 0}
         self.epoch = proto.new_epoch()          # this rig run's link epoch
-        self.bridge = proto.PeerLink((proto.TYPE_COMMAND, proto.TYPE_ESTOP))
-        self.errors = {'crc': 0, 'malformed': 0, 'sequence': 0, 'stale_epoch': 0}
+        self.bridge = proto.PeerLink((proto.TYPE_COMMAND, proto.TYPE_ESTOP), self.epoch)
+        self.errors = {'crc': 0, 'malformed': 0, 'sequence': 0, 'stale_epoch': 0, 'auth': 0,
+                       'unbound': 0}
 
     def encode_sensor(self, frame):
         frame.seq = self.seq[proto.TYPE_SENSOR]
         self.seq[proto.TYPE_SENSOR] = (frame.seq + 1) % proto.SEQ_MOD
-        return proto.encode_sensor(frame, self.epoch)
+        return proto.encode_sensor(frame, self.epoch, key=self.key,
+                                   peer_epoch=self.bridge.peer_epoch())
 
     def heartbeat(self, status, now_ns):
         s = self.seq[proto.TYPE_HEARTBEAT]
         self.seq[proto.TYPE_HEARTBEAT] = (s + 1) % proto.SEQ_MOD
         last = self.bridge.seq[proto.TYPE_COMMAND].last
         return proto.encode_heartbeat(proto.Heartbeat(proto.NO_COMMAND if last is None else last,
-                                                      status), s, now_ns, self.epoch)
+                                                      status), s, now_ns, self.epoch,
+                                      key=self.key, peer_epoch=self.bridge.peer_epoch())
 
     @staticmethod
     def corrupt(data):
-        """Invert the CRC bytes."""
-        return data[:-4] + bytes(b ^ 0xFF for b in data[-4:])
+        """Invert the CRC bytes (the CRC sits before the 32-byte tag)."""
+        end = len(data) - proto.TRAILER
+        return data[:end] + bytes(b ^ 0xFF for b in data[end:end + 4]) + data[end + 4:]
 
     def send(self, data):
         try:
@@ -143,9 +153,10 @@ class UdpTransport:
             except (BlockingIOError, InterruptedError, ConnectionError):
                 return
             try:
-                dg = proto.decode(data)
+                dg = proto.decode(data, self.key)
             except proto.ProtocolError as exc:
-                self.errors['crc' if exc.kind == 'crc' else 'malformed'] += 1
+                self.errors['crc' if exc.kind == 'crc' else 'auth' if exc.kind
+                            in proto.AUTH_KINDS else 'malformed'] += 1
                 continue
             if dg.msg_type not in self.bridge.types:
                 self.errors['malformed'] += 1
@@ -154,7 +165,7 @@ class UdpTransport:
             if event == 'restart':
                 yield 'restart', dg.epoch, None
             if not ok:
-                self.errors['stale_epoch' if event == 'stale_epoch' else 'sequence'] += 1
+                self.errors[event if event in ('stale_epoch', 'unbound') else 'sequence'] += 1
                 continue
             if dg.msg_type == proto.TYPE_COMMAND:
                 yield 'command', dg.seq, dg.body
@@ -349,6 +360,8 @@ def main(argv=None):
     ap.add_argument('--duration', type=float, default=0.0, help='run time (s); 0 = until SIGINT')
     ap.add_argument('--rig-timeout-s', type=float, default=0.1, help="the rig's own watchdog")
     ap.add_argument('--vehicle', default=DEFAULT_VEHICLE)
+    ap.add_argument('--key-file', default='', help='rig-link key file (his.rig.auth; mode '
+                    '0600); required with --transport udp')
     ap.add_argument('--transport', choices=('udp', 'can'), default='udp')
     ap.add_argument('--can-interface', default='udp_multicast')
     ap.add_argument('--can-channel', default=None)
@@ -364,7 +377,11 @@ def main(argv=None):
             raise ParameterError(f'--rate-hz {args.rate_hz} must be in [1, 5000]')
         faults = [parse_fault(f) for f in args.fault]
         if args.transport == 'udp':
-            tr = UdpTransport(_addr(args.listen), _addr(args.send_to))
+            if not args.key_file:
+                raise ParameterError('--key-file is required with --transport udp (protocol '
+                                     '3.0 authenticates every datagram; `python -m '
+                                     'his.rig.auth keygen PATH` makes a key)')
+            tr = UdpTransport(_addr(args.listen), _addr(args.send_to), load_key(args.key_file))
         else:
             tr = CanRigTransport(args.can_interface, args.can_channel)
         log = open(args.log, 'a') if args.log else None  # noqa: SIM115

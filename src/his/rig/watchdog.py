@@ -6,8 +6,9 @@ Trips (reason keys):
 - ``link_lost``: no datagram/frame of any kind for ``period_s``;
 - ``delayed``: a sensor frame arrived more than ``period_s`` later than the fastest frame
   of this link (one-way delay above its minimum; no clock synchronisation needed);
-- ``crc_burst`` / ``sequence_burst``: ``burst_count`` CRC (or sequence: gap, duplicate,
-  out-of-order) errors within ``burst_window_s``;
+- ``crc_burst`` / ``sequence_burst`` / ``auth_burst``: ``burst_count`` CRC (or sequence:
+  gap, duplicate, out-of-order; or authentication: bad or missing HMAC tag) errors within
+  ``burst_window_s``;
 - ``non_finite_command``: a NaN/Inf command was rejected by the limiter;
 - ``estop``: an E-stop was engaged (topic, service, or the rig reports one);
 - ``driver_error``: the driver raised during read()/write();
@@ -32,7 +33,7 @@ from dataclasses import dataclass
 from his.errors import ParameterError
 from his.rig.frames import STATUS_FAULT, STATUS_INTERLOCK
 
-REASONS = ('stale', 'link_lost', 'delayed', 'crc_burst', 'sequence_burst',
+REASONS = ('stale', 'link_lost', 'delayed', 'crc_burst', 'sequence_burst', 'auth_burst',
            'non_finite_command', 'estop', 'driver_error', 'peer_restart', 'rig_fault',
            'rig_interlock', 'rig_safe')
 
@@ -45,6 +46,7 @@ class LinkStats:
     last_sensor_ns: int = 0        # last valid, in-order sensor frame
     sensor_frames: int = 0
     crc_errors: int = 0
+    auth_errors: int = 0           # bad / missing HMAC tag, other key (protocol 3.0)
     sequence_errors: int = 0       # gaps + duplicates + out-of-order
     lost: int = 0                  # datagrams missing from sequence gaps
     malformed: int = 0             # bad magic/version/type/length/payload
@@ -92,6 +94,7 @@ class Watchdog:
         self._start_ns = None
         self._crc_times = deque()
         self._seq_times = deque()
+        self._auth_times = deque()
         self._prev = LinkStats()
         self._last_fault_ns = None
         self.message = ''
@@ -143,6 +146,7 @@ class Watchdog:
         base = self._start_ns
         d_crc = stats.crc_errors - self._prev.crc_errors
         d_seq = stats.sequence_errors - self._prev.sequence_errors
+        d_auth = stats.auth_errors - self._prev.auth_errors
         d_restart = stats.peer_restarts - self._prev.peer_restarts
         self._prev = LinkStats(**vars(stats))
         if d_restart > 0:
@@ -153,6 +157,9 @@ class Watchdog:
         if self._burst(self._seq_times, d_seq, now_ns):
             new |= self._trip('sequence_burst', f'{self.burst_count} sequence errors within '
                               f'{self.window_ns / 1e6:.0f} ms', now_ns)
+        if self._burst(self._auth_times, d_auth, now_ns):
+            new |= self._trip('auth_burst', f'{self.burst_count} datagrams with a bad or missing '
+                              f'authentication tag within {self.window_ns / 1e6:.0f} ms', now_ns)
         if now_ns - max(stats.last_rx_ns, base) > p:
             new |= self._trip('link_lost', f'no datagram for more than {p / 1e6:.0f} ms', now_ns)
         elif now_ns - max(stats.last_sensor_ns, base) > p:
@@ -204,4 +211,5 @@ class Watchdog:
         self.message = ''
         self._crc_times.clear()
         self._seq_times.clear()
+        self._auth_times.clear()
         return True, 're-armed'

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 import rclpy
 from rigutil import (
+    bridge_key_args,
     diag_values,
     fake_rig_cmd,
     read_log,
@@ -51,7 +52,8 @@ def bridge_cmd(rig_port, local_port, extra=()):
     return ['rig_bridge_node', '--ros-args', '-r', '__node:=rig_bridge', '-p', 'driver:=udp',
             '-p', f'rate_hz:={RATE_HZ}', '-p', f'udp.rig_port:={rig_port}',
             '-p', f'udp.local_port:={local_port}', '-p', f'watchdog.period_s:={PERIOD_S}',
-            '-p', 'watchdog.auto_rearm_s:=0.6', '-p', 'qos:=lockstep', *extra]
+            '-p', 'watchdog.auto_rearm_s:=0.6', '-p', 'qos:=lockstep', *bridge_key_args(),
+            *extra]
 
 
 def _subscribers(node, topic):

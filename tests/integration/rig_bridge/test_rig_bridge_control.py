@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from rigutil import Operator, fake_rig_cmd, read_log
+from rigutil import Operator, bridge_key_args, fake_rig_cmd, read_log, rig_key_file
 from stackutil import start_node, stop_node
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
@@ -31,7 +31,8 @@ def rig(ros_env, tmp_path_factory):
     br = start_node(['rig_bridge_node', '--ros-args', '-r', '__node:=rig_ctl', '-p', 'driver:=udp',
                      '-p', 'rate_hz:=200.0', '-p', f'udp.rig_port:={rig_port}',
                      '-p', f'udp.local_port:={local_port}', '-p', 'watchdog.period_s:=0.3',
-                     '-p', 'servo.base_pressure_pa:=1000000.0', '-p', 'qos:=lockstep'],
+                     '-p', 'servo.base_pressure_pa:=1000000.0', '-p', 'qos:=lockstep',
+                     *bridge_key_args()],
                     ros_env, tmp / 'bridge.log')
     yield dict(log=log, bridge=br, tmp=tmp)
     assert br.poll() is None, (tmp / 'bridge.log').read_text()[-3000:]
@@ -148,8 +149,18 @@ def test_nan_command_goes_safe_and_rearms(op):
     (['-p', 'rate_hz:=100.0', '-p', 'watchdog.period_s:=0.01'], 'two cycles'),
     (['-p', 'excitation.type:=sine', '-p', 'excitation.amplitude_m:=0.07',
       '-p', 'excitation.frequency_hz:=5.0'], 'velocity limit'),
+    (['-p', 'udp.key_file:=/nonexistent/rig.key'], 'does not exist'),
+    (['-p', 'udp.key_file:='], 'key_file is required'),
+    (['-p', 'udp.key_file:=WORLD_READABLE'], 'chmod 600'),
 ])
-def test_invalid_parameters_fail_clearly(ros_env, args, expect):
+def test_invalid_parameters_fail_clearly(ros_env, args, expect, tmp_path):
+    if 'udp.key_file:=WORLD_READABLE' in args:            # a copy of the key, mode 0644
+        bad = tmp_path / 'rig.key'
+        bad.write_text(rig_key_file().read_text())
+        bad.chmod(0o644)
+        args = ['-p', f'udp.key_file:={bad}']
+    if not any(a.startswith('udp.key_file') for a in args):
+        args = [*bridge_key_args(), *args]
     r = subprocess.run(['rig_bridge_node', '--ros-args', '-r', '__node:=rig_bad', *args],
                        env=ros_env, capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode == 2, r.stdout[-2000:] + r.stderr[-2000:]

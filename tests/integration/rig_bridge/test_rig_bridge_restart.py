@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import rclpy
-from rigutil import Operator, fake_rig_cmd, read_log
+from rigutil import Operator, bridge_key_args, fake_rig_cmd, read_log
 from stackutil import start_node, stop_node
 
 from his.rig.fake_rig import free_udp_ports
@@ -26,7 +26,7 @@ def _bridge(ports, env, log):
                        '-p', 'driver:=udp', '-p', 'rate_hz:=200.0',
                        '-p', f'udp.rig_port:={ports[0]}', '-p', f'udp.local_port:={ports[1]}',
                        '-p', 'watchdog.period_s:=0.3', '-p', 'watchdog.auto_rearm_s:=0.5',
-                       '-p', 'qos:=lockstep'], env, log)
+                       '-p', 'qos:=lockstep', *bridge_key_args()], env, log)
 
 
 def test_restart_bridge_then_rig(ros_env, in_domain, tmp_path):

@@ -5,6 +5,12 @@ there; it sends command frames, heartbeats and E-stops to ``rig_host:rig_port``.
 socket is non-blocking: :meth:`read` drains every datagram that has arrived and returns
 every new in-order sensor frame, oldest first. Every dropped datagram is counted by kind in
 ``drops`` and in the :class:`LinkStats` the watchdog reads.
+
+Every datagram is authenticated (HMAC-SHA256, protocol 3.0) with the key of
+``key_file`` (his.rig.auth: required; refused if group/other may read it). Bad or missing
+tags are counted in ``LinkStats.auth_errors`` (the watchdog's ``auth_burst``) and by kind
+in ``drops`` (``tag``, ``tag_missing``, ``key_id``); datagrams not bound to this bridge's
+link epoch are counted ``unbound`` and never published.
 """
 
 import socket
@@ -13,6 +19,7 @@ from collections import Counter
 
 from his.errors import ParameterError
 from his.rig import protocol as proto
+from his.rig.auth import load_key
 from his.rig.driver import RigDriver
 from his.rig.frames import MODE_ACTIVE, STATUS_ESTOP, STATUS_SAFE
 
@@ -28,6 +35,7 @@ class UdpDriver(RigDriver):
         'local_port': 47002,
         'heartbeat_period_s': 0.02,     # s
         'recv_buffer_bytes': 1 << 20,
+        'key_file': '',                 # rig-link key (his.rig.auth); required
     }
 
     def on_configure(self, config, context=None):
@@ -44,15 +52,21 @@ class UdpDriver(RigDriver):
             socket.gethostbyname(c['local_host'])
         except OSError as exc:
             raise ParameterError(f'udp driver: cannot resolve rig_host/local_host: {exc}') from exc
+        if not c['key_file']:
+            raise ParameterError('udp driver: key_file is required: protocol 3.0 authenticates '
+                                 'every datagram; make a key with `python -m his.rig.auth '
+                                 'keygen PATH` (mode 0600) and give the same file to the rig')
+        self.key = load_key(c['key_file'])      # AuthError (a ConfigError) if not usable
         self.sock = None
         self.seq = {proto.TYPE_COMMAND: 0, proto.TYPE_HEARTBEAT: 0, proto.TYPE_ESTOP: 0}
         self.epoch = proto.new_epoch()        # this bridge run's link epoch
-        self.peer = proto.PeerLink((proto.TYPE_SENSOR, proto.TYPE_HEARTBEAT))
+        self.peer = proto.PeerLink((proto.TYPE_SENSOR, proto.TYPE_HEARTBEAT), self.epoch)
         self.drops = Counter()
         self.min_offset = None
         self.last_sensor_rx_seq = 0
         self.next_heartbeat = 0
         self.armed_seq = None             # first ACTIVE command frame since a SAFE one
+        self.last_auth_error = ''
 
     def on_activate(self, now_ns):
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -71,7 +85,8 @@ class UdpDriver(RigDriver):
         seq = self.seq[msg_type]
         self.seq[msg_type] = (seq + 1) % proto.SEQ_MOD
         try:
-            self.sock.sendto(build(seq, self.epoch), self.rig_addr)
+            self.sock.sendto(build(seq, self.epoch, self.key, self.peer.peer_epoch()),
+                             self.rig_addr)
             return True
         except OSError as exc:         # e.g. ECONNREFUSED echoed from an earlier send
             self.drops[f'send_{exc.__class__.__name__}'] += 1
@@ -90,11 +105,14 @@ class UdpDriver(RigDriver):
                 break
             rx = time.monotonic_ns()
             try:
-                dg = proto.decode(data)
+                dg = proto.decode(data, self.key)
             except proto.ProtocolError as exc:
                 self.drops[exc.kind] += 1
                 if exc.kind == 'crc':
                     st.crc_errors += 1
+                elif exc.kind in proto.AUTH_KINDS:
+                    st.auth_errors += 1
+                    self.last_auth_error = str(exc)
                 else:
                     st.malformed += 1
                 continue
@@ -102,8 +120,8 @@ class UdpDriver(RigDriver):
                 self.drops[f'unexpected_{proto.TYPE_NAMES[dg.msg_type]}'] += 1
                 continue
             ok, event = self.peer.accept(dg)
-            if event == 'stale_epoch':
-                self.drops['stale_epoch'] += 1
+            if event in ('stale_epoch', 'unbound'):
+                self.drops[event] += 1
                 continue
             if event == 'restart':           # the rig restarted: a new link, new baselines
                 st.peer_restarts = self.peer.restarts
@@ -155,18 +173,21 @@ class UdpDriver(RigDriver):
         elif self.armed_seq is None:
             self.armed_seq = self.seq[proto.TYPE_COMMAND]
         self._send(proto.TYPE_COMMAND,
-                   lambda s, e: proto.encode_command(cmd, s, now_ns, e), now_ns)
+                   lambda s, e, k, pe: proto.encode_command(cmd, s, now_ns, e, key=k,
+                                                            peer_epoch=pe), now_ns)
         if now_ns >= self.next_heartbeat:
             self.next_heartbeat = now_ns + int(float(self.config['heartbeat_period_s']) * 1e9)
             hb = proto.Heartbeat(last_rx_seq=self.last_sensor_rx_seq)
             self._send(proto.TYPE_HEARTBEAT,
-                       lambda s, e: proto.encode_heartbeat(hb, s, now_ns, e), now_ns)
+                       lambda s, e, k, pe: proto.encode_heartbeat(hb, s, now_ns, e, key=k,
+                                                                  peer_epoch=pe), now_ns)
 
     def estop(self, engaged, now_ns):
         es = proto.EStop(engage=engaged, reason=1)
         for _ in range(3):             # redundancy against a single lost datagram
-            self._send(proto.TYPE_ESTOP, lambda s, e: proto.encode_estop(es, s, now_ns, e),
-                       now_ns)
+            self._send(proto.TYPE_ESTOP,
+                       lambda s, e, k, pe: proto.encode_estop(es, s, now_ns, e, key=k,
+                                                              peer_epoch=pe), now_ns)
 
     def on_deactivate(self, now_ns):
         if self.sock is not None:
