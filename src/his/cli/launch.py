@@ -4,10 +4,16 @@
 def _launch(args):
     from his.launch import load_stack, run_stack
     stack = load_stack(args.stack)
+    overrides = args.set
+    if args.host:
+        from his.launch import apply_overrides
+        from his.launch.hosts import for_host
+        # checked against the whole installation, so one command line serves every host
+        stack, overrides = for_host(apply_overrides(stack, args.set), args.host), None
     if args.view:
         from his.launch.view import with_view
         stack = with_view(stack, host=args.view_host, port=args.view_port)
-    return run_stack(stack, overrides=args.set, dry_run=args.dry_run)
+    return run_stack(stack, overrides=overrides, dry_run=args.dry_run)
 
 
 def add_view_options(parser):
@@ -31,6 +37,9 @@ def register(subparsers):
         help='override a node parameter (passed as -p PARAM:=VALUE; NODE.PARAM:=VALUE works '
              'too); the value is checked as YAML, and the node refuses a name it does not '
              'declare; repeatable')
+    parser.add_argument('--host', metavar='NAME',
+                        help="start only the nodes the stack file's hosts: mapping puts on "
+                             'host NAME (docs/deployment.md); --set may name nodes of any host')
     parser.add_argument('--dry-run', action='store_true',
                         help='print the command lines and exit')
     parser.add_argument('--view', action='store_true',

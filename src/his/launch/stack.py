@@ -17,6 +17,8 @@ A stack file is YAML::
         env: {}
         stop_timeout_s: 5.0               # s, grace after SIGINT before SIGTERM
         start_delay_s: 0.0                # s
+    hosts:                                # optional: host -> its nodes (his.launch.hosts)
+      sim: [plant]
 
 Paths are relative to the stack file. Executables are found as ``ros2 run``
 finds them: ``<prefix>/lib/<package>/<executable>`` for each prefix of
@@ -29,10 +31,11 @@ import re
 from pathlib import Path
 
 from his.errors import StackError
+from his.launch.hosts import parse_hosts
 from his.launch.ros_params import PARAM_NAME_RE, check_value, load_params_file, parse_assignment
 from his.yamlio import load_yaml
 
-STACK_KEYS = ('name', 'parameters', 'nodes')
+STACK_KEYS = ('name', 'parameters', 'nodes', 'hosts')
 NODE_KEYS = (
     'name', 'package', 'executable', 'ends_stack', 'parameters', 'param_overrides',
     'remappings', 'namespace', 'args', 'env', 'stop_timeout_s', 'start_delay_s')
@@ -78,12 +81,15 @@ class Stack:
         Params file passed to every node.
     nodes : tuple of NodeSpec
         In start (and stop) order.
+    hosts : dict
+        ``{host: tuple of node names}`` (``hosts:`` of the file; {} = one host).
     """
 
     name: str
     path: Path | None
     parameters: Path | None
     nodes: tuple
+    hosts: dict = dataclasses.field(default_factory=dict)
 
     def node(self, name):
         """Return the node called ``name``; StackError if there is none."""
@@ -247,8 +253,9 @@ def parse_stack(data, base_dir, source='<stack>', path=None):
             raise StackError(f'{_where(source, i, "name")}: duplicate node name {node.name!r}; '
                              f'expected every node name once')
         seen.add(node.name)
+    hosts = parse_hosts(data.get('hosts'), [n.name for n in nodes], source)
     return Stack(name=name, path=None if path is None else Path(path), parameters=params,
-                 nodes=nodes)
+                 nodes=nodes, hosts=hosts)
 
 
 def load_stack(path):
