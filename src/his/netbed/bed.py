@@ -149,6 +149,10 @@ class NetBed:
     def reset(self):
         return self._ask({'op': 'reset'})
 
+    def mirror(self, host):
+        """Copy every frame between two other hosts to ``host`` too (None = stop)."""
+        return self._ask({'op': 'mirror', 'host': host})
+
     def stats(self):
         """``{'a>b': {'forwarded': n, 'lost': n, 'down': n, ...}}``."""
         return self._ask({'op': 'stats'})['stats']

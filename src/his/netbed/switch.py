@@ -21,7 +21,9 @@ The control socket (a Unix datagram socket) takes one JSON object per datagram a
 answers one: ``{"op": "set", "a": "rig", "b": "control", "loss": 0.05, ...}`` (both
 directions unless ``"directed": true``; unnamed settings keep their value),
 ``{"op": "reset"}`` (every link back to perfect), ``{"op": "stats"}`` (per-link
-counters: forwarded, lost, down, delayed, reordered), ``{"op": "quit"}``. Seeded
+counters: forwarded, lost, down, delayed, reordered), ``{"op": "mirror", "host": "h"}``
+(a copy of every frame between two other hosts also goes to host h, as a switch's
+monitor port does; ``"host": null`` stops it), ``{"op": "quit"}``. Seeded
 (``--seed``): the same frames meet the same fate.
 """
 
@@ -79,6 +81,7 @@ class Switch:
         self.rng = random.Random(seed)
         self.queue = []                          # (release time, n, dst host, frame, src)
         self.n = 0
+        self.mirror = None                       # host that gets a copy of every frame
         for fd in self.ports.values():
             os.set_blocking(fd, False)
         self.ctl = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
@@ -108,6 +111,12 @@ class Switch:
         if op == 'stats':
             return {'ok': True, 'stats': {f'{a}>{b}': dict(c) for (a, b), c in
                                           self.stats.items()}}
+        if op == 'mirror':
+            host = msg.get('host')
+            if host is not None and host not in self.ports:
+                raise ValueError(f'no host {host!r}; hosts: {list(self.ports)}')
+            self.mirror = host
+            return {'ok': True}
         if op == 'quit':
             self.running = False
             return {'ok': True}
@@ -177,6 +186,11 @@ class Switch:
             self.mac[frame[6:12]] = src
             group = bool(frame[0] & 1)
             dst = None if group else self.mac.get(frame[0:6])
+            if self.mirror and src != self.mirror and dst not in (None, self.mirror):
+                try:
+                    os.write(self.ports[self.mirror], frame)
+                except OSError:
+                    pass
             if dst is not None and dst != src:
                 self._offer(src, dst, frame, now, group)
             elif dst is None:

@@ -22,7 +22,8 @@ send nothing and ignore everything received.
 
 The ``--log`` file gets one JSON object per line: ``start``, ``first_command``,
 ``fault_start`` / ``fault_end``, ``mode`` (every change of the commanded mode, with the
-command's sequence number), ``estop`` and a final ``summary``; ``t`` is
+command's sequence number), ``estop`` and a final ``summary`` (with ``rx_errors`` by kind
+and ``max_abs_position_m``, the largest actuator displacement of the run); ``t`` is
 ``time.monotonic()`` of this machine (s).
 """
 
@@ -188,6 +189,7 @@ class FakeRig:
         self.rig_timeout = rig_timeout_s
         self.rng = random.Random(seed)
         self.pos = np.zeros(N_ACTUATORS)
+        self.max_abs_pos = 0.0          # m, largest |actuator position| of the run
         self.vel = np.zeros(N_ACTUATORS)
         self.target = np.zeros(N_ACTUATORS)
         self.pressure = np.zeros(2)
@@ -266,6 +268,7 @@ class FakeRig:
         step = np.clip(self.target - self.pos, -0.4 * self.dt, 0.4 * self.dt)
         self.vel = step / self.dt
         self.pos = self.pos + step
+        self.max_abs_pos = max(self.max_abs_pos, float(np.abs(self.pos).max()))
         return safe
 
     def _frame(self, safe, now_ns):
@@ -346,7 +349,8 @@ class FakeRig:
             elif delay < -0.5:
                 t0, k = time.monotonic(), 0      # fell far behind: re-base, do not burst
         self.log('summary', commands=self.commands, sent=self.sent, dropped=self.dropped,
-                 rx_errors=self.tr.errors, samples=self.plant.index)
+                 rx_errors=self.tr.errors, samples=self.plant.index,
+                 max_abs_position_m=self.max_abs_pos, epoch=getattr(self.tr, 'epoch', None))
 
 
 def main(argv=None):
