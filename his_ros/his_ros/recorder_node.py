@@ -14,6 +14,13 @@ killed recording stays readable up to its last complete chunk (``his bag info`` 
 it, ``his bag reindex`` repairs it). A chunk is closed when it reaches
 ``chunk_size_bytes`` or is ``max_chunk_age_s`` old (also without new messages), so a
 SIGKILL loses at most that much.
+
+``gap_topics`` (topics whose type has a ``sample_index``, e.g. /his/vehicle_state) make
+the recorder count what never reached it: every jump of a topic's sample index by more than
+one is a gap (``gaps``, ``gap_samples <topic>`` missing, ``last_gap <topic>`` on
+/diagnostics, with a warning),
+so a network partition between the plant and this host is a counted gap in the run's
+diagnostics and its bag, never a silent one (docs/deployment.md).
 """
 
 import importlib
@@ -53,6 +60,8 @@ SPECS = (
           min=0.0, max=60.0),
     Param('lockstep_ack_topic', '', str, "in lock-step, publish /his/step_ack after recording "
           "each message of this topic (its type must have a sample_index field); '' = never"),
+    Param('gap_topics', [''], 'str[]', 'count sample_index gaps of these topics on '
+          '/diagnostics (their types must have a sample_index field)'),
     Param('drain_timeout_s', 10.0, float, 'on stop, close after this long at most (s)',
           min=0.0, max=600.0),
     *realtime_params(),
@@ -86,6 +95,7 @@ class RecorderNode(Node):
         self.diag.set_value('bag_path', p['bag_path'])
         self.pending = {}
         self.ack_topic = p['lockstep_ack_topic']
+        self.last_index, self.gap_samples = {}, {}       # gap_topics: topic -> index, count
         self.acker = StepAcker(self, bool(self.ack_topic))
         self.subs = {}
         self.adaptive = p['qos'] == 'lockstep' and p['durability'] == 'auto'
@@ -143,20 +153,34 @@ class RecorderNode(Node):
                               type_hash=type_description_hash(msgtype))
 
         acking = topic == self.ack_topic
+        gaps = topic in self.p['gap_topics']
 
         def on_message(data, topic=topic):
             self.writer.write(topic, self.get_clock().now().nanoseconds, data)
             self.last_message = time.monotonic()
             self.diag.count('recorded')
-            if acking:
+            if acking or gaps:
                 msg = deserialize_message(data, cls)
-                self.acker.ack(msg.header, msg.sample_index)
+                if acking:
+                    self.acker.ack(msg.header, msg.sample_index)
+                if gaps:
+                    self._gap(topic, int(msg.sample_index))
         reader = self._reader_qos(topic)
         self.diag.set_value(f'durability {topic}', reader.durability.name.lower())
         self.subs[topic] = self.create_subscription(
             cls, topic, on_message, reader, raw=True,
             event_callbacks=qos.mismatch_callbacks(self, self.diag, topic, 'subscription'))
         self.diag.set_value('topics', len(self.subs))
+
+    def _gap(self, topic, index):
+        last = self.last_index.get(topic)
+        self.last_index[topic] = index
+        if last is not None and index > last + 1:
+            self.diag.count('gaps', warn=f'{topic}: samples {last + 1}..{index - 1} never '
+                            f'arrived')
+            self.gap_samples[topic] = self.gap_samples.get(topic, 0) + index - last - 1
+            self.diag.set_value(f'gap_samples {topic}', self.gap_samples[topic])
+            self.diag.set_value(f'last_gap {topic}', f'{last + 1}..{index - 1}')
 
     def _discover(self):
         for topic, wanted_type in list(self.pending.items()):

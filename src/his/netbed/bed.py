@@ -29,6 +29,8 @@ TUNSETIFF = 0x400454CA
 IFF_TAP = 0x0002
 IFF_NO_PI = 0x1000
 SUBNET = '10.18.0'
+#: SCHED_FIFO priority of the switch process (above the stack's 50).
+SWITCH_PRIORITY = 60
 #: Fast DDS: only the UDPv4 transport (no shared memory between "hosts" of one machine).
 UDP_ONLY_ENV = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
@@ -115,6 +117,15 @@ class NetBed:
         for fd in self._fds:            # the switch holds them now
             os.close(fd)
         self._fds = []
+        # The switch is the network: the real-time stack's nodes run SCHED_FIFO 50
+        # (config/closed_loop_realtime.yaml) and would starve a normal-priority switch,
+        # which a real network is not. Refused (no CAP_SYS_NICE) -> normal priority, noted.
+        try:
+            os.sched_setscheduler(self.switch.pid, os.SCHED_FIFO,
+                                  os.sched_param(SWITCH_PRIORITY))
+            self.switch_priority = SWITCH_PRIORITY
+        except (OSError, AttributeError):
+            self.switch_priority = 0
 
     # -- links ------------------------------------------------------------------------
     def _ask(self, msg):
