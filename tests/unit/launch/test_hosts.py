@@ -22,7 +22,7 @@ def _stack(tmp_path, hosts):
     data = {'name': 'three', 'nodes': NODES}
     if hosts is not None:
         data['hosts'] = hosts
-    path.write_text(yaml.safe_dump(data))
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
 
 
