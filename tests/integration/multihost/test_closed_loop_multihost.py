@@ -172,7 +172,7 @@ def test_realtime_partitions_then_rejoin(bed, tmp_path):
 def test_realtime_control_host_killed_and_restarted(bed, tmp_path):
     bed.reset()
     env = dds_env(os.environ, domain_for(3), 'multicast')
-    run = SplitRun(bed, REALTIME, env, ['plant.duration_s=40.0', GAP_TOPICS, *RT_RATE,
+    run = SplitRun(bed, REALTIME, env, ['plant.duration_s=300.0', GAP_TOPICS, *RT_RATE,
                                         f'recorder.bag_path={tmp_path / "bag"}'], tmp_path)
     run.start_all()
     _wait_for_run(bed, env, tmp_path)
@@ -191,7 +191,14 @@ def test_realtime_control_host_killed_and_restarted(bed, tmp_path):
     time.sleep(1.0)
     restart = time.time()
     run.start('control')
-    codes, _ = run.finish(180)
+    # the operator stops the run once the restarted nodes have been up a few seconds (a
+    # Python start-up takes tens of seconds on a loaded machine: no fixed run length fits)
+    end = time.monotonic() + 240
+    while time.monotonic() < end and '[controller]' not in run.log('control1'):
+        time.sleep(0.5)
+    time.sleep(5.0)
+    run.stop('rig')
+    codes, _ = run.finish(60)
     assert codes['rig'] == 0 and codes['operator'] == 0, (codes, run.log('rig')[-3000:])
     assert codes['control1'] == 0, run.log('control1')[-3000:]
     msgs = read_bag(tmp_path / 'bag')
