@@ -150,7 +150,7 @@ def test_nan_command_goes_safe_and_rearms(op):
     (['-p', 'excitation.type:=sine', '-p', 'excitation.amplitude_m:=0.07',
       '-p', 'excitation.frequency_hz:=5.0'], 'velocity limit'),
     (['-p', 'udp.key_file:=/nonexistent/rig.key'], 'does not exist'),
-    (['-p', 'udp.key_file:='], 'key_file is required'),
+    (['NO_KEY'], 'key_file is required'),              # udp.key_file left at its '' default
     (['-p', 'udp.key_file:=WORLD_READABLE'], 'chmod 600'),
 ])
 def test_invalid_parameters_fail_clearly(ros_env, args, expect, tmp_path):
@@ -159,7 +159,9 @@ def test_invalid_parameters_fail_clearly(ros_env, args, expect, tmp_path):
         bad.write_text(rig_key_file().read_text())
         bad.chmod(0o644)
         args = ['-p', f'udp.key_file:={bad}']
-    if not any(a.startswith('udp.key_file') for a in args):
+    if args == ['NO_KEY']:
+        args = []
+    elif not any(a.startswith('udp.key_file') for a in args):
         args = [*bridge_key_args(), *args]
     r = subprocess.run(['rig_bridge_node', '--ros-args', '-r', '__node:=rig_bad', *args],
                        env=ros_env, capture_output=True, text=True, timeout=60, check=False)
