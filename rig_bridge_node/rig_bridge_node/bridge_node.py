@@ -289,8 +289,10 @@ class RigBridgeNode(Node):
             self.jitter_us = self.jitter_us[-20000:]
 
     def finish(self, executor):
-        """Send the safe state, close the link, publish the final diagnostics."""
-        self.bridge.deactivate(time.monotonic_ns())
+        """Brake within the limits and send the safe hold (one command per cycle, the
+        velocity never steps), close the link, publish the final diagnostics."""
+        sent = self.bridge.deactivate(time.monotonic_ns(), wait=time.sleep)
+        self.diag.set_value('shutdown_commands', len(sent))
         self._report()
         self.diag.publish()
         end = time.monotonic() + 0.2

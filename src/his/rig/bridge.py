@@ -88,15 +88,52 @@ class RigBridge:
     def activate(self, now_ns):
         self.driver.on_activate(now_ns)
 
-    def deactivate(self, now_ns):
-        """Send the safe state a few times, then close the driver."""
-        cmd = safe_command(self.limiter.x, self.safe_pressure)
-        for _ in range(3):
+    def deactivate(self, now_ns, wait=None, hold_cycles=3):
+        """Stop within the limits, send the safe hold, then close the driver.
+
+        The commanded velocity never steps: from the last command the limiter brakes at
+        the acceleration limit (:meth:`CommandLimiter.track` towards where braking ends;
+        at 0.4 m/s and 2000 kg 3 cycles of 2 ms), one SAFE command per cycle, then holds
+        that position with zero velocity for ``hold_cycles`` cycles.
+
+        Parameters
+        ----------
+        now_ns : int
+            Monotonic time of the first shutdown command (ns); the next ones are stamped
+            one cycle apart.
+        wait : callable, optional
+            ``wait(dt_s)`` between two commands, so the rig gets them a cycle apart (the
+            node passes ``time.sleep``); None = write them back to back.
+        hold_cycles : int
+
+        Returns
+        -------
+        list of CommandFrame
+            The commands written (the ramp, then the hold).
+        """
+        lim = self.limiter
+        stop = np.full(6, np.nan)                # track(NaN) = brake to where braking ends
+        n_max = int(np.ceil(self.limits.velocity_mps / (lim.a_max.min() * self.dt))) + 2
+        steps = []
+        for _ in range(n_max):
+            if not np.any(lim.v):
+                break
+            x, v, _ = lim.track(stop, None, count=False)
+            steps.append((x.copy(), v.copy()))
+        steps += [(lim.x.copy(), np.zeros(6))] * hold_cycles
+        sent = []
+        for k, (x, v) in enumerate(steps):
+            cmd = safe_command(x, self.safe_pressure)
+            cmd.post_velocity, cmd.lateral_velocity = v[:4].copy(), v[4:].copy()
             try:
-                self.driver.write(cmd, now_ns)
+                self.driver.write(cmd, now_ns + k * int(self.dt * 1e9))
             except Exception:  # noqa: BLE001 - shutting down regardless
                 break
+            sent.append(cmd)
+            if wait is not None and k + 1 < len(steps):
+                wait(self.dt)
         self.driver.on_deactivate(now_ns)
+        return sent
 
     # -- inputs ---------------------------------------------------------------------
     def set_command(self, cmd, rx_ns=None, stamp_ns=0):

@@ -130,6 +130,20 @@ def brake_speed(e, dt, a):
     return min((e / dt + s * n * (n + 1) / 2.0) / (n + 1), (n + 1) * s)
 
 
+def stop_distance(w, dt, a):
+    """Distance (m, >= 0) a channel at speed ``w`` covers when it brakes at ``a``.
+
+    The discrete braking of :func:`brake_speed`: speeds ``w - a dt, w - 2 a dt, ...`` while
+    positive, each for ``dt`` (x += v dt), i.e. ``dt (n w - a dt n (n + 1) / 2)`` with
+    ``n = floor(w / (a dt))``. Aiming at this point makes :func:`brake_speed` give exactly
+    ``w - a dt``: a stop at the acceleration limit, not slower.
+    """
+    w = abs(w)
+    s = a * dt
+    n = math.floor(w / s)
+    return max(dt * (n * w - s * n * (n + 1) / 2.0), 0.0)
+
+
 class CommandLimiter:
     """Clip and rate-limit every command; count and describe every intervention.
 
@@ -208,7 +222,8 @@ class CommandLimiter:
             x, v, a = xs[i], vs[i], a_max[i]
             xr, vr = x_req[i], v_req[i]
             if not (math.isfinite(xr) and math.isfinite(vr)):
-                xr, vr = x + v * abs(v) / (2 * a), 0.0      # stop where braking ends
+                xr = x + math.copysign(stop_distance(v, dt, a), v)   # where braking ends
+                vr = 0.0
             xc = xm if xr > xm else (-xm if xr < -xm else xr)
             if abs(xc - xr) > 1e-9:
                 hits['clip_displacement'].append((i, xr))
