@@ -237,11 +237,12 @@ class RigBridgeNode(Node):
             skipped = late // dt_ns
             self.diag.count('overruns', warn=f'cycle {late / 1e6:.2f} ms late')
             self.next_ns += skipped * dt_ns
+        scheduled = self.next_ns              # this cycle's deadline on the dt grid
         self.next_ns += dt_ns
-        self._cycle(now)
+        self._cycle(now, scheduled)
 
-    def _cycle(self, now):
-        res = self.bridge.cycle(now)
+    def _cycle(self, now, scheduled=None):
+        res = self.bridge.cycle(now, scheduled)
         for key, message in res.events:
             self.diag.count(key, warn=message)
         if res.new_trip:

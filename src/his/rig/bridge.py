@@ -256,7 +256,7 @@ class RigBridge:
     def _reference(self, now_ns):
         """Reference (x, v) of the active state: excitation, command stream or hold."""
         if self._exc_on:
-            x, v = self.excitation((now_ns - self.active_since_ns) * 1e-9)
+            x, v = self.excitation(max(now_ns - self.active_since_ns, 0) * 1e-9)
             return np.asarray(x, dtype=float), np.asarray(v, dtype=float)
         ref = self.stream.sample(now_ns)
         if ref is None:
@@ -298,8 +298,18 @@ class RigBridge:
         cmd.post_velocity, cmd.lateral_velocity = v[:4].copy(), v[4:].copy()
         return cmd
 
-    def cycle(self, now_ns):
-        """Run one read/write cycle at time ``now_ns`` (monotonic ns)."""
+    def cycle(self, now_ns, ref_ns=None):
+        """Run one read/write cycle at time ``now_ns`` (monotonic ns).
+
+        ``ref_ns`` is the cycle's scheduled time (its deadline on the ``dt`` grid, <=
+        ``now_ns``; default ``now_ns``): the set-point curve and the excitation are
+        sampled there, so the limiter, which takes one step of ``dt`` per cycle, sees
+        steps of exactly ``dt`` of the curve. Sampled at the wake-up time instead, a
+        scheduling jitter ``d`` would command the velocity ``v (1 + d / dt)`` and an
+        acceleration ``v (d_k - d_k-1) / dt^2`` (0.1 ms of jitter at 500 Hz on a 5 mm,
+        0.5 Hz sine: 8 times its own ``A w^2``). The watchdog and the link use ``now_ns``.
+        """
+        ref_ns = now_ns if ref_ns is None else ref_ns
         self.cycles += 1
         res = CycleResult()
         res.events, self._events = self._events, []
@@ -347,7 +357,7 @@ class RigBridge:
                 and self.desired is not None and self.desired_rx_ns > self.rearm_ns
                 and self.desired.mode == MODE_ACTIVE and len(self.stream)):
             self._go('new_command', now_ns)
-        cmd = self._command(res, now_ns)
+        cmd = self._command(res, ref_ns)
         try:
             self.driver.write(cmd, now_ns)
         except Exception as exc:  # noqa: BLE001

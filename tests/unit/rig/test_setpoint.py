@@ -17,9 +17,12 @@ DT = 0.002                        # a 500 Hz bridge
 CMD_PERIOD_NS = 20 * MS           # 50 Hz RigCommands
 
 
-def _sine_run(jitter_ms=3.0, feed_forward=True, duration_s=6.0, seed=7, cmd_ns=CMD_PERIOD_NS):
+def _sine_run(jitter_ms=3.0, feed_forward=True, duration_s=6.0, seed=7, cmd_ns=CMD_PERIOD_NS,
+              wake_jitter_ms=0.0, scheduled=True):
     """Send x = A sin(w s) (s = sender time) at cmd_ns with the true velocity, delivered
-    with a random latency of 1 + U(0, jitter) ms; return (rig, bridge, t, x, v, sigma)."""
+    with a random latency of 1 + U(0, jitter) ms; the bridge cycle k wakes up at
+    k dt + U(0, wake_jitter) ms and is given its scheduled time k dt (``scheduled``) or
+    not; return (rig, bridge, t, x, v, sigma) with t the scheduled times."""
     rng = np.random.default_rng(seed)
     rig, br = make_bridge(dt=DT)
     dt_ns = int(DT * 1e9)
@@ -36,8 +39,10 @@ def _sine_run(jitter_ms=3.0, feed_forward=True, duration_s=6.0, seed=7, cmd_ns=C
                 c.post_velocity = np.full(4, A * W * math.cos(W * s))
             br.set_command(c, int(arrivals[k]), int(sends[k] + offset))
             k += 1
-        br.cycle(t)
+        late = int(rng.uniform(0, wake_jitter_ms * 1e6)) if wake_jitter_ms else 0
+        br.cycle(t + late, t if scheduled else None)
     t, x, v, _ = trajectory(rig, since_ns=1)
+    t = np.round(t / dt_ns) * dt_ns                     # the scheduled times
     sigma = (t - br.stream.delay_ns - offset) * 1e-9    # sender time the bridge plays
     return rig, br, t, x, v, sigma
 
@@ -61,6 +66,25 @@ def test_50hz_sine_reaches_the_rig_smooth_with_its_acceleration_and_velocity():
     np.testing.assert_allclose(x[steady, 0], A * np.sin(W * sigma[steady]), atol=2e-6)
     assert 20 * MS < br.stream.delay_ns + 123_456_789_000 < 40 * MS    # T + latency + T/2
     assert_within_limits(br, x, v, DT)
+
+
+def _acc_error(wake_jitter_ms, scheduled):
+    rig, br, t, x, v, sigma = _sine_run(wake_jitter_ms=wake_jitter_ms, scheduled=scheduled)
+    steady = sigma[1:] > 1.0
+    acc = np.diff(v[:, 0]) / DT
+    return np.abs(acc + A * W**2 * np.sin(W * sigma[1:]))[steady].max(), br
+
+
+def test_wakeup_jitter_does_not_reach_the_commanded_acceleration():
+    """The node wakes up late by up to 0.5 ms (a busy machine); the bridge samples the
+    curve at the cycle's scheduled time, so the command is still within 20 % of A w^2 and
+    nothing is clipped. Sampled at the wake-up time, the jitter d would give the
+    acceleration v (d_k - d_k-1) / dt^2 (up to 0.016 * 5e-4 / 4e-6 = 2 m/s^2, 40 A w^2)."""
+    err, br = _acc_error(0.5, scheduled=True)
+    assert err <= 0.2 * A * W**2, (err, A * W**2)
+    assert sum(br.limiter.counts.values()) == 0, br.limiter.counts
+    err_wakeup, _ = _acc_error(0.5, scheduled=False)
+    assert err_wakeup > 5 * A * W**2, err_wakeup      # what the scheduled time removes
 
 
 def test_position_only_stream_is_interpolated_linearly():
