@@ -1,0 +1,135 @@
+"""A 50 Hz set-point stream through rig_bridge_node (driver udp) and the fake rig process:
+the issue-13 case (item 4) at the node level: a 5 mm, 0.5 Hz sine sent as 50 Hz
+RigCommands with the true velocity feed-forward must reach the rig as a smooth curve, not
+a staircase: applied acceleration within 20 % of the analytic A w^2, no force or
+acceleration clip, the user's feed-forward in ``post_velocity``.
+
+Behaviour, not timing: the checks are on the bridge's own cycles (the ``cycle`` counter
+and the stamps of /his/rig/applied_command). A cycle the bridge started more than half a
+period late, and the catch-up right after it, are left out of the 20 % check (a starved
+bridge has to limit its catch-up; docs/rig-bridge.md), and a clip is only allowed if the
+bridge counted an overrun.
+
+The bridge runs at 200 Hz (as the other rig tests): a 500 Hz Python bridge beside other
+suites on two cores missed 452 of 872 deadlines here (load average 13), which leaves too
+few clean cycles to judge; the core test tests/unit/rig/test_setpoint.py runs the 500 Hz
+case on exact times. Measured here at load 12: 1796 cycles, 153 overruns, 820 clean
+cycles, largest acceleration error 2.5 % of A w^2, amplitude within 0.1 %.
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rigutil import Operator, fake_rig_cmd, stamp_s
+from stackutil import start_node, stop_node
+
+from his.rig.fake_rig import free_udp_ports
+from his_msgs.msg import RigCommand
+
+A, F = 0.005, 0.5                    # 5 mm, 0.5 Hz (issue 13, item 4)
+W = 2 * math.pi * F
+RATE_HZ = 200.0
+DT = 1.0 / RATE_HZ
+CMD_PERIOD_S = 0.02                  # 50 Hz RigCommands
+DURATION_S = 8.0
+SETTLE_CYCLES = 10                   # after a late cycle: the limited catch-up (50 ms)
+
+
+@pytest.fixture(scope='module')
+def rig(ros_env, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('rig_sine')
+    rig_port, local_port = free_udp_ports(2)
+    fr = start_node(fake_rig_cmd(rig_port, local_port, tmp / 'rig.jsonl', rate_hz=200.0),
+                    ros_env, tmp / 'rig.out')
+    br = start_node(['rig_bridge_node', '--ros-args', '-r', '__node:=rig_sine',
+                     '-p', 'driver:=udp', '-p', f'rate_hz:={RATE_HZ}',
+                     '-p', f'udp.rig_port:={rig_port}', '-p', f'udp.local_port:={local_port}',
+                     '-p', 'watchdog.period_s:=0.5', '-p', 'qos:=lockstep'],
+                    ros_env, tmp / 'bridge.log')
+    yield dict(bridge=br, tmp=tmp)
+    assert br.poll() is None, (tmp / 'bridge.log').read_text()[-3000:]
+    assert stop_node(br)[0] == 0
+    stop_node(fr)
+
+
+@pytest.fixture()
+def op(rig, in_domain):
+    rclpy.init()
+    node = rclpy.create_node('rig_sine_operator')
+    o = Operator(node, 'rig_sine')
+    o.all = []
+    node.create_subscription(RigCommand, '/his/rig/applied_command', o.all.append, 1000)
+    assert o.wait_state('active', 60), (rig['tmp'] / 'bridge.log').read_text()[-3000:]
+    yield o
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def _send_sine(op):
+    """x = A sin(w s), v = A w cos(w s) at the send time s (the header stamp), every 20 ms."""
+    clock = op.node.get_clock()
+    t0 = clock.now().nanoseconds * 1e-9
+    next_t = time.monotonic()
+    while True:
+        now = clock.now()
+        s = now.nanoseconds * 1e-9 - t0
+        if s > DURATION_S:
+            return t0
+        m = RigCommand(mode=RigCommand.MODE_ACTIVE)
+        m.header.stamp = now.to_msg()
+        m.post_position = [A * math.sin(W * s)] * 4
+        m.post_velocity = [A * W * math.cos(W * s)] * 4
+        op.cmd.publish(m)
+        next_t += CMD_PERIOD_S
+        while time.monotonic() < next_t:
+            rclpy.spin_once(op.node, timeout_sec=max(next_t - time.monotonic(), 0.0))
+
+
+def test_50hz_sine_reaches_the_rig_smooth_with_its_feed_forward(op):
+    op.spin_until(lambda: False, 0.3)
+    before = dict(op.diag)
+    t0 = _send_sine(op)
+    op.spin_until(lambda: False, 1.5)                      # the tail and a /diagnostics
+    msgs = sorted({m.cycle: m for m in op.all}.values(), key=lambda m: m.cycle)
+    t = np.array([stamp_s(m) for m in msgs]) - t0
+    k = np.array([m.cycle for m in msgs])
+    x = np.array([m.post_position[0] for m in msgs])
+    v = np.array([m.post_velocity[0] for m in msgs])
+    active = np.array([m.bridge_state == 'active' for m in msgs])
+    run = (t > 0) & (t < DURATION_S)
+    assert active[run].all(), {m.safe_reason for m in msgs if m.bridge_state != 'active'}
+    # the steady part: 1 s after the start (the stream's delay, the first swing), to the end
+    steady = (t > 1.0) & (t < DURATION_S - 0.1)
+    # the curve: fit x = a sin(w t) + b cos(w t) + c on the bridge's stamps
+    M = np.column_stack([np.sin(W * t), np.cos(W * t), np.ones_like(t)])[steady]
+    (a, b, c), *_ = np.linalg.lstsq(M, x[steady], rcond=None)
+    assert math.hypot(a, b) == pytest.approx(A, rel=0.02)  # the amplitude reaches the rig
+    a_ref = -W**2 * (a * np.sin(W * t) + b * np.cos(W * t))
+    # the applied acceleration: consecutive cycles, each started on time (stamps dt apart)
+    gap = np.diff(t)
+    consecutive = np.diff(k) == 1
+    on_time = consecutive & (gap > 0.5 * DT) & (gap < 1.5 * DT)
+    late = np.flatnonzero(~on_time)
+    clean = on_time.copy()
+    for i in late:                                         # and not just after a late one
+        clean[i:i + SETTLE_CYCLES] = False
+    use = clean & steady[1:]
+    acc = np.diff(v) / DT
+    err = np.abs(acc - a_ref[1:])[use]
+    assert use.sum() >= 200, (use.sum(), late.size)
+    assert err.max() <= 0.2 * A * W**2, (err.max(), A * W**2, late.size)
+    # the user's feed-forward reaches the rig: post_velocity is the curve's velocity
+    v_ref = W * (a * np.cos(W * t) - b * np.sin(W * t))
+    assert np.abs(v[1:][use] - v_ref[1:][use]).max() <= 0.05 * A * W
+    assert np.count_nonzero(v[steady] == 0.0) == 0             # was 0 in 2629 of 3021
+    # no clip of any kind, unless the bridge was starved (an overrun) and had to catch up
+    d = op.diag
+    clips = {key: int(d[key]) - int(before.get(key, 0)) for key in d
+             if key.startswith('limit_clip_')}
+    overruns = int(d.get('overruns', 0)) - int(before.get('overruns', 0))
+    assert clips['limit_clip_force'] + clips['limit_clip_acceleration'] == 0 or overruns > 0, \
+        (clips, overruns)
+    assert clips['limit_clip_displacement'] == clips['limit_clip_velocity'] == 0, clips
