@@ -135,11 +135,14 @@ class RigBridgeNode(Node):
                                                    'publisher'))
         self.applied_pub = self.create_publisher(RigCommand, p['applied_topic'],
                                                  qos.PROFILES[p['qos']])
-        self.create_subscription(RigCommand, p['command_topic'], self.on_command, 10)
+        self.create_subscription(RigCommand, p['command_topic'], self.on_command, 10,
+                                 event_callbacks=self._input_events(p['command_topic']))
         if p['servo_topic']:
-            self.create_subscription(ServoCommand, p['servo_topic'], self.on_servo, 10)
+            self.create_subscription(ServoCommand, p['servo_topic'], self.on_servo, 10,
+                                     event_callbacks=self._input_events(p['servo_topic']))
         if p['config_topic']:
-            self.create_subscription(CircuitConfig, p['config_topic'], self.on_config, 10)
+            self.create_subscription(CircuitConfig, p['config_topic'], self.on_config, 10,
+                                     event_callbacks=self._input_events(p['config_topic']))
         self.create_subscription(Bool, '/his/rig/estop', self.on_estop_topic, 10)
         self.create_service(SetBool, '~/estop', self.on_estop_srv)
         self.create_service(Trigger, '~/rearm', self.on_rearm_srv)
@@ -157,6 +160,24 @@ class RigBridgeNode(Node):
                                f'{mass:.0f} kg, watchdog {wd["period_s"] * 1e3:.0f} ms')
 
     # -- inputs ---------------------------------------------------------------------
+    def _input_events(self, topic):
+        """QoS/type mismatch and lost-message events of an input subscription, counted.
+
+        A message the reader never gets (Fast DDS: a zero-length payload on a reliable
+        topic; the link then stalls until the writer's repair gives it up, ~1 s here,
+        docs/rig-bridge.md) surfaces only as the rmw ``message_lost`` event: counted as
+        ``dropped_message_lost`` with a warning naming the topic.
+        """
+        cbs = qos.mismatch_callbacks(self, self.diag, topic, 'subscription')
+
+        def on_lost(event):
+            self.diag.count('dropped_message_lost', n=event.total_count_change, warn=(
+                f'{topic}: {event.total_count_change} message(s) lost before this node '
+                f'could take them ({event.total_count} total; e.g. an empty or '
+                f'undeserialisable payload: the reliable link stalled meanwhile)'))
+        cbs.message_lost = on_lost
+        return cbs
+
     def on_command(self, msg):
         rx = time.monotonic_ns()
         cmd = CommandFrame(mode=MODE_ACTIVE if msg.mode == RigCommand.MODE_ACTIVE else MODE_SAFE)

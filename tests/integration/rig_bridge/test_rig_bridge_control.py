@@ -142,6 +142,30 @@ def test_nan_command_goes_safe_and_rearms(op):
     assert op.wait_state('active')
 
 
+def test_empty_payload_is_counted_and_the_link_recovers(op):
+    """Issue 13, 12: a zero-length payload on the reliable command topic (rclpy publishes
+    bytes as a serialized message). Fast DDS never delivers it, and the reliable link
+    stalls behind it: the messages after it are held back until the writer's history
+    (KEEP_LAST, depth 10 here) has pushed it out, i.e. until 10 more messages were
+    published; then the reader gives the sample up (rmw ``message_lost`` event), which the
+    bridge counts as ``dropped_message_lost``, and the held-back messages arrive."""
+    op.send(post=(0.001,) * 4)
+    assert op.spin_until(lambda: abs(op.applied.post_position[0] - 0.001) < 1e-9, 10)
+    op.cmd.publish(b'')
+    for _ in range(5):                                  # fewer than the writer's depth
+        op.send(post=(0.002,) * 4)
+        op.spin_until(lambda: False, 0.02)
+    op.spin_until(lambda: False, 1.0)
+    assert abs(op.applied.post_position[0] - 0.001) < 1e-9    # the link is stalled
+    assert int(op.diag.get('dropped_message_lost', 0)) == 0
+    for _ in range(7):                                  # 12 after it: it leaves the history
+        op.send(post=(0.002,) * 4)
+        op.spin_until(lambda: False, 0.02)
+    assert op.spin_until(lambda: abs(op.applied.post_position[0] - 0.002) < 1e-9, 30)
+    assert _diag(op, 'dropped_message_lost', lambda v: int(v) == 1, 10), op.diag
+    assert op.state()[0] == 'active'
+
+
 @pytest.mark.parametrize('args, expect', [
     (['-p', 'driver:=profibus'], 'available drivers: can, nidaqmx, sim, udp'),
     (['-p', 'vehicle_mass_kg:=3500.0'], 'vehicle_mass_kg'),
