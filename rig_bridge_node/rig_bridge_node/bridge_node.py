@@ -291,6 +291,7 @@ class RigBridgeNode(Node):
         d = self.diag
         st = self.driver.stats
         d.set_value('state', self.bridge.state)
+        d.set_value('cycles', self.k)
         d.set_value('safe_reason', self.bridge.reason)
         d.set_value('setpoint_late', self.bridge.stream.late)
         d.set_value('setpoint_out_of_order', self.bridge.stream.out_of_order)
