@@ -182,3 +182,25 @@ def test_bag_files(tmp_path):
             (bag / 'metadata.yaml').write_bytes(meta)
         else:                                  # damaged storage file
             _check(read_bag, storage, mutate(base, rng))
+
+
+def test_params_files(tmp_path):
+    """ROS 2 parameter files (``--params``, the stacks' ``parameters:``), the shipped ones."""
+    from his.launch.ros_params import load_params_file
+    repo = Path(__file__).resolve().parents[2]
+    files = sorted((repo / 'config').glob('*.yaml'))[:3]
+    if not files:
+        pytest.skip('no config/*.yaml in this tree')
+    for i, src in enumerate(files):
+        _fuzz(tmp_path, load_params_file, src, '.yaml', SEED + i)
+
+
+def test_measurement_csv(tmp_path):
+    """The data logger's measurement CSV (his.sensors.csvfmt, docs/estimation.md)."""
+    from his.sensors.csvfmt import read_measurement_csv, write_measurement_csv
+    src = tmp_path / 'src.csv'
+    t = np.arange(0, 0.5, 0.01)
+    write_measurement_csv(src, t, {'deflection_1': 0.01 * np.sin(t), 'accel_vertical':
+                                   np.cos(t)}, metadata={'vehicle': 'suv_table3_2'})
+    read_measurement_csv(src)                    # the base case reads
+    _fuzz(tmp_path, read_measurement_csv, src, '.csv', SEED)

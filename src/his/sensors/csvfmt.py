@@ -65,6 +65,26 @@ def write_measurement_csv(path, t, channels, metadata=None):
     return cols
 
 
+def _read_lines(path):
+    """(metadata, header, header line number, [(line number, cells)]) of a CSV file."""
+    meta, rows, header, header_line = {}, [], None, 0
+    with open(path, newline='') as fh:
+        for lineno, line in enumerate(fh, start=1):
+            if header is None and line.startswith('#'):
+                key, _, val = line[1:].partition(':')
+                if val:
+                    meta[key.strip()] = val.strip()
+                continue
+            if header is None:
+                header = next(csv.reader([line]))
+                header = [h.strip() for h in header]
+                header_line = lineno
+                continue
+            if line.strip():
+                rows.append((lineno, next(csv.reader([line]))))
+    return meta, header, header_line, rows
+
+
 def read_measurement_csv(path):
     """Read a measurement CSV.
 
@@ -85,21 +105,10 @@ def read_measurement_csv(path):
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f'measurement CSV {str(path)!r} not found')
-    meta, rows, header = {}, [], None
-    with open(path, newline='') as fh:
-        for lineno, line in enumerate(fh, start=1):
-            if header is None and line.startswith('#'):
-                key, _, val = line[1:].partition(':')
-                if val:
-                    meta[key.strip()] = val.strip()
-                continue
-            if header is None:
-                header = next(csv.reader([line]))
-                header = [h.strip() for h in header]
-                header_line = lineno
-                continue
-            if line.strip():
-                rows.append((lineno, next(csv.reader([line]))))
+    try:
+        meta, header, header_line, rows = _read_lines(path)
+    except (UnicodeDecodeError, csv.Error) as exc:   # binary or NUL bytes: not a CSV text
+        raise ParameterError(f'{path}: not a readable CSV text file: {exc}') from None
     if not header or header[0] != 'time_s':
         raise ParameterError(f'{path}: the first column must be time_s, got '
                              f'{header[0] if header else "no header"!r}')
