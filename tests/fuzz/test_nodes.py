@@ -7,7 +7,6 @@ or cut CDR payloads. Checks: no node dies or prints a traceback, each stops clea
 SIGINT (exit 0), and no field of any output is non-finite. Bounded: a few seconds of input.
 """
 
-import math
 import random
 import time
 
@@ -16,7 +15,7 @@ from stackutil import nonfinite_fields, start_node, stop_node  # on sys.path by 
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
+from fuzzgen import payload  # noqa: E402
 
 from his_msgs.msg import (  # noqa: E402
     CircuitConfig,
@@ -42,55 +41,6 @@ INPUTS = {'/his/vehicle_state': VehicleState, '/his/suspension_measurement':
           '/his/controller_status': ControllerStatus}
 OUTPUTS = {'/his/mode_ratio_nn': ModeRatioEstimate, '/his/servo_command': ServoCommand,
            '/his/circuit_config': CircuitConfig}
-NASTY = (0.0, -0.0, 1e300, -1e300, 1e154, 1e-320, math.nan, math.inf, -math.inf, 5e-3, -0.02)
-
-
-def _value(rng):
-    return rng.choice(NASTY) if rng.random() < 0.4 else rng.uniform(-1, 1) * 10 ** rng.randint(
-        -3, 2)
-
-
-def _random_message(cls, rng, k):
-    msg = cls()
-    for name, kind in msg.get_fields_and_field_types().items():
-        if name == 'header':
-            ns = int(time.time_ns() + rng.choice([0, 0, 0, 3600e9, -3600e9, -10e9]))
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(max(ns, 0), 10**9)
-        elif kind == 'double':
-            setattr(msg, name, _value(rng))
-        elif kind.startswith('double['):
-            n = len(getattr(msg, name))
-            setattr(msg, name, [_value(rng) for _ in range(n)])
-        elif kind == 'boolean':
-            setattr(msg, name, rng.random() < 0.8)
-        elif kind.startswith('boolean['):
-            n = len(getattr(msg, name))
-            setattr(msg, name, [rng.random() < 0.8 for _ in range(n)])
-        elif kind == 'uint64':
-            setattr(msg, name, k if rng.random() < 0.9 else rng.getrandbits(64))
-        elif kind in ('uint8', 'int8'):
-            setattr(msg, name, rng.randrange(0, 8))
-        elif kind == 'string':
-            setattr(msg, name, rng.choice(['', '7dof', 'x' * 300, 'fault']))
-    return msg
-
-
-def _payload(cls, rng, k):
-    """A message, or raw bytes: random, cut or with flipped bytes."""
-    msg = _random_message(cls, rng, k)
-    r = rng.random()
-    if r < 0.6:
-        return msg
-    raw = bytearray(serialize_message(msg))
-    if r < 0.75:
-        return bytes(raw[:rng.randrange(4, len(raw))])
-    if r < 0.9:
-        for _ in range(rng.randrange(1, 6)):
-            raw[rng.randrange(len(raw))] = rng.getrandbits(8)
-        return bytes(raw)
-    return bytes(rng.getrandbits(8) for _ in range(rng.randrange(4, 200)))
-
-
 def test_random_and_malformed_messages_into_every_node(in_domain, tmp_path):
     procs = {exe: start_node([exe, '--ros-args', '-r', f'__node:=fuzz_{exe}', *args],
                              in_domain, tmp_path / f'{exe}.log')
@@ -117,7 +67,7 @@ def test_random_and_malformed_messages_into_every_node(in_domain, tmp_path):
         rng = random.Random(SEED)
         for k in range(MESSAGES):
             topic = rng.choice(list(INPUTS))
-            pubs[topic].publish(_payload(INPUTS[topic], rng, k))
+            pubs[topic].publish(payload(INPUTS[topic], rng, k))
             rclpy.spin_once(node, timeout_sec=0.002)
         end = time.monotonic() + 3
         while time.monotonic() < end:
