@@ -164,9 +164,10 @@ class RigBridgeNode(Node):
         """QoS/type mismatch and lost-message events of an input subscription, counted.
 
         A message the reader never gets (Fast DDS: a zero-length payload on a reliable
-        topic; the link then stalls until the writer's repair gives it up, ~1 s here,
-        docs/rig-bridge.md) surfaces only as the rmw ``message_lost`` event: counted as
-        ``dropped_message_lost`` with a warning naming the topic.
+        topic; the link holds back every later message until the writer's KEEP_LAST
+        history has pushed it out, docs/rig-bridge.md) surfaces only as the rmw
+        ``message_lost`` event, when it is given up: counted as ``dropped_message_lost``
+        with a warning naming the topic.
         """
         cbs = qos.mismatch_callbacks(self, self.diag, topic, 'subscription')
 
@@ -174,7 +175,7 @@ class RigBridgeNode(Node):
             self.diag.count('dropped_message_lost', n=event.total_count_change, warn=(
                 f'{topic}: {event.total_count_change} message(s) lost before this node '
                 f'could take them ({event.total_count} total; e.g. an empty or '
-                f'undeserialisable payload: the reliable link stalled meanwhile)'))
+                f'undeliverable payload: the reliable link stalled behind it)'))
         cbs.message_lost = on_lost
         return cbs
 
