@@ -296,6 +296,7 @@ class RigBridgeNode(Node):
         d.set_value('safe_reason', self.bridge.reason)
         d.set_value('setpoint_late', self.bridge.stream.late)
         d.set_value('setpoint_out_of_order', self.bridge.stream.out_of_order)
+        d.set_value('setpoint_restarts', self.bridge.stream.restarts)
         for k, v in vars(st).items():
             if not k.endswith('_ns'):
                 d.set_value(f'link_{k}', v)

@@ -51,6 +51,7 @@ class SetpointStream:
         self.max_ns = int(max_interval_s * 1e9)
         self.out_of_order = 0
         self.late = 0
+        self.restarts = 0                # set-points after a gap > max_interval_s
         self.reset()
 
     def reset(self):
@@ -81,6 +82,7 @@ class SetpointStream:
             return 'out_of_order'
         if last is not None and s - last > self.max_ns:
             self.reset()                 # a lone set-point: a new stream
+            self.restarts += 1
             last = None
         if last is not None and self.delay_ns is None:
             t_int = s - last
