@@ -15,6 +15,7 @@ errors are counted on /diagnostics. See docs/rig-bridge.md.
 import time
 
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from std_msgs.msg import Bool
@@ -273,7 +274,8 @@ class RigBridgeNode(Node):
         elif res.state in ('active', 'holding') and self.in_error:
             self.diag.set_error('')       # re-armed (service or auto_rearm_s)
             self.in_error = False
-        stamp = self.get_clock().now().to_msg()
+        clock_now = self.get_clock().now()
+        stamp = clock_now.to_msg()
         for frame in res.frames:
             seq = frame.seq
             if self.last_seq is not None and seq < self.last_seq and self.last_seq - seq > 2**31:
@@ -285,8 +287,11 @@ class RigBridgeNode(Node):
             self.diag.count('published')
         self.k += 1
         if self.k % self.p['applied_every'] == 0 or res.new_trip:
+            # stamped with the time the command is for: the cycle's scheduled time
+            late = Duration(nanoseconds=max(now - scheduled, 0)) if scheduled else Duration()
             self.applied_pub.publish(fill_rig_command(
-                self.applied, res.command, res.state, self.bridge.reason, self.k, stamp))
+                self.applied, res.command, res.state, self.bridge.reason, self.k,
+                (clock_now - late).to_msg()))
 
     def _report(self):
         d = self.diag

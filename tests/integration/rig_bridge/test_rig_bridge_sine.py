@@ -127,7 +127,8 @@ def test_50hz_sine_reaches_the_rig_smooth_with_its_feed_forward(op):
         if all(ra.get(key) == rb.get(key) for key in ('setpoint_late', 'setpoint_restarts')):
             quiet |= (t > ta - t0 + 0.1) & (t <= tb - t0)
     steady &= quiet
-    # and on the cycles that started on time (stamps dt apart), not just after a late one
+    # and on consecutive cycles without skipped deadlines (the applied command is stamped
+    # with its scheduled time: stamps dt apart), not just after a skip
     gap = np.diff(t)
     on_time = (np.diff(k) == 1) & (gap > 0.5 * DT) & (gap < 1.5 * DT)
     late = np.flatnonzero(~on_time)
@@ -136,9 +137,11 @@ def test_50hz_sine_reaches_the_rig_smooth_with_its_feed_forward(op):
         clean[i:i + SETTLE_CYCLES] = False
     use = clean & steady[1:]
     if use.sum() < 200:
-        late_n = int(reps[-1][1].get('setpoint_late', 0)) if reps else -1
+        late_n = max((int(r[1].get('setpoint_late', 0)) for r in reps), default=-1)
+        restarts = max((int(r[1].get('setpoint_restarts', 0)) for r in reps), default=-1)
         pytest.skip(f'too few quiet cycles ({use.sum()}): the bridge or the sender was '
-                    f'starved throughout ({late_n} late set-points, {late.size} late cycles); '
+                    f'starved throughout ({late_n} late set-points, {restarts} stream '
+                    f'restarts, {late.size} skipped or lost cycles); '
                     f'the limits were checked')
     # the curve: fit x = a sin(w t) + b cos(w t) + c on the bridge's stamps
     M = np.column_stack([np.sin(W * t), np.cos(W * t), np.ones_like(t)])[steady]
