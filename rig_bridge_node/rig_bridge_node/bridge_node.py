@@ -15,6 +15,7 @@ errors are counted on /diagnostics. See docs/rig-bridge.md.
 import time
 
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from std_msgs.msg import Bool
@@ -135,11 +136,14 @@ class RigBridgeNode(Node):
                                                    'publisher'))
         self.applied_pub = self.create_publisher(RigCommand, p['applied_topic'],
                                                  qos.PROFILES[p['qos']])
-        self.create_subscription(RigCommand, p['command_topic'], self.on_command, 10)
+        self.create_subscription(RigCommand, p['command_topic'], self.on_command, 10,
+                                 event_callbacks=self._input_events(p['command_topic']))
         if p['servo_topic']:
-            self.create_subscription(ServoCommand, p['servo_topic'], self.on_servo, 10)
+            self.create_subscription(ServoCommand, p['servo_topic'], self.on_servo, 10,
+                                     event_callbacks=self._input_events(p['servo_topic']))
         if p['config_topic']:
-            self.create_subscription(CircuitConfig, p['config_topic'], self.on_config, 10)
+            self.create_subscription(CircuitConfig, p['config_topic'], self.on_config, 10,
+                                     event_callbacks=self._input_events(p['config_topic']))
         self.create_subscription(Bool, '/his/rig/estop', self.on_estop_topic, 10)
         self.create_service(SetBool, '~/estop', self.on_estop_srv)
         self.create_service(Trigger, '~/rearm', self.on_rearm_srv)
@@ -157,6 +161,25 @@ class RigBridgeNode(Node):
                                f'{mass:.0f} kg, watchdog {wd["period_s"] * 1e3:.0f} ms')
 
     # -- inputs ---------------------------------------------------------------------
+    def _input_events(self, topic):
+        """QoS/type mismatch and lost-message events of an input subscription, counted.
+
+        A message the reader never gets (Fast DDS: a zero-length payload on a reliable
+        topic; the link holds back every later message until the writer's KEEP_LAST
+        history has pushed it out, docs/rig-bridge.md) surfaces only as the rmw
+        ``message_lost`` event, when it is given up: counted as ``dropped_message_lost``
+        with a warning naming the topic.
+        """
+        cbs = qos.mismatch_callbacks(self, self.diag, topic, 'subscription')
+
+        def on_lost(event):
+            self.diag.count('dropped_message_lost', n=event.total_count_change, warn=(
+                f'{topic}: {event.total_count_change} message(s) lost before this node '
+                f'could take them ({event.total_count} total; e.g. an empty or '
+                f'undeliverable payload: the reliable link stalled behind it)'))
+        cbs.message_lost = on_lost
+        return cbs
+
     def on_command(self, msg):
         rx = time.monotonic_ns()
         cmd = CommandFrame(mode=MODE_ACTIVE if msg.mode == RigCommand.MODE_ACTIVE else MODE_SAFE)
@@ -237,11 +260,12 @@ class RigBridgeNode(Node):
             skipped = late // dt_ns
             self.diag.count('overruns', warn=f'cycle {late / 1e6:.2f} ms late')
             self.next_ns += skipped * dt_ns
+        scheduled = self.next_ns              # this cycle's deadline on the dt grid
         self.next_ns += dt_ns
-        self._cycle(now)
+        self._cycle(now, scheduled)
 
-    def _cycle(self, now):
-        res = self.bridge.cycle(now)
+    def _cycle(self, now, scheduled=None):
+        res = self.bridge.cycle(now, scheduled)
         for key, message in res.events:
             self.diag.count(key, warn=message)
         if res.new_trip:
@@ -250,7 +274,8 @@ class RigBridgeNode(Node):
         elif res.state in ('active', 'holding') and self.in_error:
             self.diag.set_error('')       # re-armed (service or auto_rearm_s)
             self.in_error = False
-        stamp = self.get_clock().now().to_msg()
+        clock_now = self.get_clock().now()
+        stamp = clock_now.to_msg()
         for frame in res.frames:
             seq = frame.seq
             if self.last_seq is not None and seq < self.last_seq and self.last_seq - seq > 2**31:
@@ -262,16 +287,21 @@ class RigBridgeNode(Node):
             self.diag.count('published')
         self.k += 1
         if self.k % self.p['applied_every'] == 0 or res.new_trip:
+            # stamped with the time the command is for: the cycle's scheduled time
+            late = Duration(nanoseconds=max(now - scheduled, 0)) if scheduled else Duration()
             self.applied_pub.publish(fill_rig_command(
-                self.applied, res.command, res.state, self.bridge.reason, self.k, stamp))
+                self.applied, res.command, res.state, self.bridge.reason, self.k,
+                (clock_now - late).to_msg()))
 
     def _report(self):
         d = self.diag
         st = self.driver.stats
         d.set_value('state', self.bridge.state)
+        d.set_value('cycles', self.k)
         d.set_value('safe_reason', self.bridge.reason)
         d.set_value('setpoint_late', self.bridge.stream.late)
         d.set_value('setpoint_out_of_order', self.bridge.stream.out_of_order)
+        d.set_value('setpoint_restarts', self.bridge.stream.restarts)
         for k, v in vars(st).items():
             if not k.endswith('_ns'):
                 d.set_value(f'link_{k}', v)
@@ -291,8 +321,10 @@ class RigBridgeNode(Node):
             self.jitter_us = self.jitter_us[-20000:]
 
     def finish(self, executor):
-        """Send the safe state, close the link, publish the final diagnostics."""
-        self.bridge.deactivate(time.monotonic_ns())
+        """Brake within the limits and send the safe hold (one command per cycle, the
+        velocity never steps), close the link, publish the final diagnostics."""
+        sent = self.bridge.deactivate(time.monotonic_ns(), wait=time.sleep)
+        self.diag.set_value('shutdown_commands', len(sent))
         self._report()
         self.diag.publish()
         end = time.monotonic() + 0.2

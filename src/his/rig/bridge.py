@@ -88,15 +88,52 @@ class RigBridge:
     def activate(self, now_ns):
         self.driver.on_activate(now_ns)
 
-    def deactivate(self, now_ns):
-        """Send the safe state a few times, then close the driver."""
-        cmd = safe_command(self.limiter.x, self.safe_pressure)
-        for _ in range(3):
+    def deactivate(self, now_ns, wait=None, hold_cycles=3):
+        """Stop within the limits, send the safe hold, then close the driver.
+
+        The commanded velocity never steps: from the last command the limiter brakes at
+        the acceleration limit (:meth:`CommandLimiter.track` towards where braking ends;
+        at 0.4 m/s and 2000 kg 3 cycles of 2 ms), one SAFE command per cycle, then holds
+        that position with zero velocity for ``hold_cycles`` cycles.
+
+        Parameters
+        ----------
+        now_ns : int
+            Monotonic time of the first shutdown command (ns); the next ones are stamped
+            one cycle apart.
+        wait : callable, optional
+            ``wait(dt_s)`` between two commands, so the rig gets them a cycle apart (the
+            node passes ``time.sleep``); None = write them back to back.
+        hold_cycles : int
+
+        Returns
+        -------
+        list of CommandFrame
+            The commands written (the ramp, then the hold).
+        """
+        lim = self.limiter
+        stop = np.full(6, np.nan)                # track(NaN) = brake to where braking ends
+        n_max = int(np.ceil(self.limits.velocity_mps / (lim.a_max.min() * self.dt))) + 2
+        steps = []
+        for _ in range(n_max):
+            if not np.any(lim.v):
+                break
+            x, v, _ = lim.track(stop, None, count=False)
+            steps.append((x.copy(), v.copy()))
+        steps += [(lim.x.copy(), np.zeros(6))] * hold_cycles
+        sent = []
+        for k, (x, v) in enumerate(steps):
+            cmd = safe_command(x, self.safe_pressure)
+            cmd.post_velocity, cmd.lateral_velocity = v[:4].copy(), v[4:].copy()
             try:
-                self.driver.write(cmd, now_ns)
+                self.driver.write(cmd, now_ns + k * int(self.dt * 1e9))
             except Exception:  # noqa: BLE001 - shutting down regardless
                 break
+            sent.append(cmd)
+            if wait is not None and k + 1 < len(steps):
+                wait(self.dt)
         self.driver.on_deactivate(now_ns)
+        return sent
 
     # -- inputs ---------------------------------------------------------------------
     def set_command(self, cmd, rx_ns=None, stamp_ns=0):
@@ -219,7 +256,7 @@ class RigBridge:
     def _reference(self, now_ns):
         """Reference (x, v) of the active state: excitation, command stream or hold."""
         if self._exc_on:
-            x, v = self.excitation((now_ns - self.active_since_ns) * 1e-9)
+            x, v = self.excitation(max(now_ns - self.active_since_ns, 0) * 1e-9)
             return np.asarray(x, dtype=float), np.asarray(v, dtype=float)
         ref = self.stream.sample(now_ns)
         if ref is None:
@@ -261,8 +298,18 @@ class RigBridge:
         cmd.post_velocity, cmd.lateral_velocity = v[:4].copy(), v[4:].copy()
         return cmd
 
-    def cycle(self, now_ns):
-        """Run one read/write cycle at time ``now_ns`` (monotonic ns)."""
+    def cycle(self, now_ns, ref_ns=None):
+        """Run one read/write cycle at time ``now_ns`` (monotonic ns).
+
+        ``ref_ns`` is the cycle's scheduled time (its deadline on the ``dt`` grid, <=
+        ``now_ns``; default ``now_ns``): the set-point curve and the excitation are
+        sampled there, so the limiter, which takes one step of ``dt`` per cycle, sees
+        steps of exactly ``dt`` of the curve. Sampled at the wake-up time instead, a
+        scheduling jitter ``d`` would command the velocity ``v (1 + d / dt)`` and an
+        acceleration ``v (d_k - d_k-1) / dt^2`` (0.1 ms of jitter at 500 Hz on a 5 mm,
+        0.5 Hz sine: 8 times its own ``A w^2``). The watchdog and the link use ``now_ns``.
+        """
+        ref_ns = now_ns if ref_ns is None else ref_ns
         self.cycles += 1
         res = CycleResult()
         res.events, self._events = self._events, []
@@ -310,7 +357,7 @@ class RigBridge:
                 and self.desired is not None and self.desired_rx_ns > self.rearm_ns
                 and self.desired.mode == MODE_ACTIVE and len(self.stream)):
             self._go('new_command', now_ns)
-        cmd = self._command(res, now_ns)
+        cmd = self._command(res, ref_ns)
         try:
             self.driver.write(cmd, now_ns)
         except Exception as exc:  # noqa: BLE001
