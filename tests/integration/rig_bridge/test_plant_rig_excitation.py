@@ -20,7 +20,7 @@ import time
 import numpy as np
 import pytest
 import yaml
-from stackutil import REPO, launch_and_read
+from stackutil import REPO, STARTUP_S, launch_and_read
 
 from his.mem.modes import mode_index
 
@@ -110,16 +110,17 @@ def test_rig_command_road_follows_set_points_and_drops_bad_ones(in_domain):
         pub = node.create_publisher(RigCommand, '/his/sim_rig/command', 10)
         target = [0.01, -0.01, 0.005, -0.005]
         bad = RigCommand(post_position=[float('nan'), 0.0, 0.0, 0.0])
-        end = time.monotonic() + 30
-        sent_bad = False
+        end = time.monotonic() + STARTUP_S
+        dropped, k = False, 0
         while time.monotonic() < end:
             pub.publish(RigCommand(mode=RigCommand.MODE_ACTIVE, post_position=target,
                                    post_velocity=[0.0] * 4))
-            # once the plant's reader has matched this writer (volatile: a sample sent
-            # before the match is never delivered, and then no drop could be counted)
-            if seen and not sent_bad and pub.get_subscription_count() > 0:
+            # the bad one again every 0.5 s until its drop is counted: this side seeing the
+            # match does not mean the plant's reader has matched too (volatile: a sample sent
+            # before that is never delivered, and no drop could be counted)
+            if seen and not dropped and k % 10 == 0:
                 pub.publish(bad)
-                sent_bad = True
+            k += 1
             rclpy.spin_once(node, timeout_sec=0.05)
             held = seen and np.allclose(seen[-1].z_g, target, atol=0)
             dropped = any(v.key == 'dropped_rig_command' and int(v.value) >= 1
