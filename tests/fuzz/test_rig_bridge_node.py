@@ -20,7 +20,7 @@ from stackutil import nonfinite_fields, start_node, stop_node  # on sys.path by 
 rclpy = pytest.importorskip('rclpy')
 from fuzzgen import payload  # noqa: E402
 from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
-from rigutil import fake_rig_cmd  # noqa: E402
+from rigutil import bridge_key_args, fake_rig_cmd  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -50,8 +50,8 @@ def test_random_and_malformed_messages_into_the_rig_bridge(in_domain, tmp_path):
     br = start_node(['rig_bridge_node', '--ros-args', '-r', '__node:=fuzz_rig_bridge',
                      '-p', 'driver:=udp', '-p', f'rate_hz:={RATE_HZ}',
                      '-p', f'udp.rig_port:={rig_port}', '-p', f'udp.local_port:={local_port}',
-                     '-p', 'watchdog.period_s:=0.5', '-p', 'qos:=lockstep'],
-                    in_domain, tmp_path / 'bridge.log')
+                     '-p', 'watchdog.period_s:=0.5', '-p', 'qos:=lockstep',
+                     *bridge_key_args()], in_domain, tmp_path / 'bridge.log')
     rclpy.init()
     node = rclpy.create_node('fuzz_rig_tester')
     applied = []

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rigutil import Operator, fake_rig_cmd, stamp_s
+from rigutil import Operator, bridge_key_args, fake_rig_cmd, stamp_s
 from stackutil import start_node, stop_node
 
 from his.rig.fake_rig import free_udp_ports
@@ -54,8 +54,8 @@ def rig(ros_env, tmp_path_factory):
     br = start_node(['rig_bridge_node', '--ros-args', '-r', '__node:=rig_sine',
                      '-p', 'driver:=udp', '-p', f'rate_hz:={RATE_HZ}',
                      '-p', f'udp.rig_port:={rig_port}', '-p', f'udp.local_port:={local_port}',
-                     '-p', 'watchdog.period_s:=0.5', '-p', 'qos:=lockstep'],
-                    ros_env, tmp / 'bridge.log')
+                     '-p', 'watchdog.period_s:=0.5', '-p', 'qos:=lockstep',
+                     *bridge_key_args()], ros_env, tmp / 'bridge.log')
     yield dict(bridge=br, tmp=tmp)
     assert br.poll() is None, (tmp / 'bridge.log').read_text()[-3000:]
     assert stop_node(br)[0] == 0
