@@ -4,6 +4,7 @@ and the operator (a node that commands a bridge and reads what it sent).
 Ports, processes and bags: :mod:`stackutil` and :func:`his.rig.fake_rig.free_udp_ports`.
 """
 
+import contextlib
 import json
 import sys
 import tempfile
@@ -12,9 +13,11 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from stackutil import start_node, stop_node
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
+from his.rig.fake_rig import free_udp_ports
 from his_msgs.msg import CircuitConfig, RigCommand, ServoCommand
 from his_ros import qos
 
@@ -55,6 +58,29 @@ def fake_rig_cmd(listen, send_to, log, faults=(), rate_hz=200.0, extra=()):
     for f in faults:
         cmd += ['--fault', f]
     return cmd + list(extra)
+
+
+@contextlib.contextmanager
+def bridge_and_fake_rig(env, tmp, name, rate_hz=200.0, params=()):
+    """A fake rig process and ``rig_bridge_node`` named ``name`` (driver udp, lock-step QoS,
+    ``rate_hz``, extra ``-p`` ``params``) talking to it; logs in ``tmp`` (``rig.jsonl``,
+    ``bridge.log``). Yields the bridge process; on exit the bridge must still run and stop
+    with exit 0 on SIGINT."""
+    rig_port, local_port = free_udp_ports(2)
+    fr = start_node(fake_rig_cmd(rig_port, local_port, tmp / 'rig.jsonl', rate_hz=rate_hz),
+                    env, tmp / 'rig.out')
+    br = start_node(['rig_bridge_node', '--ros-args', '-r', f'__node:={name}',
+                     '-p', 'driver:=udp', '-p', f'rate_hz:={rate_hz}',
+                     '-p', f'udp.rig_port:={rig_port}', '-p', f'udp.local_port:={local_port}',
+                     '-p', 'qos:=lockstep', *bridge_key_args(),
+                     *[a for p in params for a in ('-p', p)]], env, tmp / 'bridge.log')
+    try:
+        yield br
+        assert br.poll() is None, (tmp / 'bridge.log').read_text()[-3000:]
+    finally:
+        code, log = stop_node(br)
+        stop_node(fr)
+    assert code == 0, log[-3000:]
 
 
 def read_log(path):

@@ -12,32 +12,25 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from rigutil import Operator, bridge_key_args, fake_rig_cmd, read_log, rig_key_file
-from stackutil import start_node, stop_node
+from rigutil import (
+    Operator,
+    bridge_and_fake_rig,
+    bridge_key_args,
+    read_log,
+    rig_key_file,
+)
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
-from his.rig.fake_rig import free_udp_ports
 from his_msgs.msg import CircuitConfig, RigCommand, ServoCommand
 
 
 @pytest.fixture(scope='module')
 def rig(ros_env, tmp_path_factory):
     tmp = tmp_path_factory.mktemp('rig_ctl')
-    rig_port, local_port = free_udp_ports(2)
-    log = tmp / 'rig.jsonl'
-    fr = start_node(fake_rig_cmd(rig_port, local_port, log, rate_hz=200.0), ros_env,
-                    tmp / 'rig.out')
-    br = start_node(['rig_bridge_node', '--ros-args', '-r', '__node:=rig_ctl', '-p', 'driver:=udp',
-                     '-p', 'rate_hz:=200.0', '-p', f'udp.rig_port:={rig_port}',
-                     '-p', f'udp.local_port:={local_port}', '-p', 'watchdog.period_s:=0.3',
-                     '-p', 'servo.base_pressure_pa:=1000000.0', '-p', 'qos:=lockstep',
-                     *bridge_key_args()],
-                    ros_env, tmp / 'bridge.log')
-    yield dict(log=log, bridge=br, tmp=tmp)
-    assert br.poll() is None, (tmp / 'bridge.log').read_text()[-3000:]
-    assert stop_node(br)[0] == 0
-    stop_node(fr)
+    with bridge_and_fake_rig(ros_env, tmp, 'rig_ctl', params=(
+            'watchdog.period_s:=0.3', 'servo.base_pressure_pa:=1000000.0')) as br:
+        yield dict(log=tmp / 'rig.jsonl', bridge=br, tmp=tmp)
 
 
 @pytest.fixture()

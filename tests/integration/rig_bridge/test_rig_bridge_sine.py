@@ -29,10 +29,8 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rigutil import Operator, bridge_key_args, fake_rig_cmd, stamp_s
-from stackutil import start_node, stop_node
+from rigutil import Operator, bridge_and_fake_rig, stamp_s
 
-from his.rig.fake_rig import free_udp_ports
 from his.rig.limits import RigLimits
 from his_msgs.msg import RigCommand
 
@@ -48,18 +46,9 @@ SETTLE_CYCLES = 10                   # after a late cycle: the limited catch-up 
 @pytest.fixture(scope='module')
 def rig(ros_env, tmp_path_factory):
     tmp = tmp_path_factory.mktemp('rig_sine')
-    rig_port, local_port = free_udp_ports(2)
-    fr = start_node(fake_rig_cmd(rig_port, local_port, tmp / 'rig.jsonl', rate_hz=200.0),
-                    ros_env, tmp / 'rig.out')
-    br = start_node(['rig_bridge_node', '--ros-args', '-r', '__node:=rig_sine',
-                     '-p', 'driver:=udp', '-p', f'rate_hz:={RATE_HZ}',
-                     '-p', f'udp.rig_port:={rig_port}', '-p', f'udp.local_port:={local_port}',
-                     '-p', 'watchdog.period_s:=0.5', '-p', 'qos:=lockstep',
-                     *bridge_key_args()], ros_env, tmp / 'bridge.log')
-    yield dict(bridge=br, tmp=tmp)
-    assert br.poll() is None, (tmp / 'bridge.log').read_text()[-3000:]
-    assert stop_node(br)[0] == 0
-    stop_node(fr)
+    with bridge_and_fake_rig(ros_env, tmp, 'rig_sine', RATE_HZ,
+                             ('watchdog.period_s:=0.5',)) as br:
+        yield dict(bridge=br, tmp=tmp)
 
 
 @pytest.fixture()
