@@ -37,11 +37,13 @@ def rig(ros_env, tmp_path_factory):
 def op(rig, in_domain):
     rclpy.init()
     node = rclpy.create_node('rig_operator')
-    o = Operator(node, 'rig_ctl')
-    assert o.wait_state('active', 60), (rig['tmp'] / 'bridge.log').read_text()[-3000:]
-    yield o
-    node.destroy_node()
-    rclpy.shutdown()
+    try:
+        o = Operator(node, 'rig_ctl')
+        assert o.wait_state('active', 60), (rig['tmp'] / 'bridge.log').read_text()[-3000:]
+        yield o
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def _diag(op, key, pred, timeout=5.0):

@@ -55,19 +55,21 @@ def rig(ros_env, tmp_path_factory):
 def op(rig, in_domain):
     rclpy.init()
     node = rclpy.create_node('rig_sine_operator')
-    o = Operator(node, 'rig_sine')
-    o.all, o.reports = [], []
-    node.create_subscription(RigCommand, '/his/rig/applied_command', o.all.append, 1000)
+    try:
+        o = Operator(node, 'rig_sine')
+        o.all, o.reports = [], []
+        node.create_subscription(RigCommand, '/his/rig/applied_command', o.all.append, 1000)
 
-    def on_diag(arr):
-        for st in arr.status:
-            if st.name == '/rig_sine':
-                o.reports.append((stamp_s(arr), {kv.key: kv.value for kv in st.values}))
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
-    assert o.wait_state('active', 60), (rig['tmp'] / 'bridge.log').read_text()[-3000:]
-    yield o
-    node.destroy_node()
-    rclpy.shutdown()
+        def on_diag(arr):
+            for st in arr.status:
+                if st.name == '/rig_sine':
+                    o.reports.append((stamp_s(arr), {kv.key: kv.value for kv in st.values}))
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
+        assert o.wait_state('active', 60), (rig['tmp'] / 'bridge.log').read_text()[-3000:]
+        yield o
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def _send_sine(op):
