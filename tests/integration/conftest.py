@@ -1,7 +1,7 @@
 """Fixtures of the integration tests (see stackutil.py)."""
 
 import pytest
-from stackutil import in_domain, ros_env  # noqa: F401  (fixtures)
+from stackutil import STARTED, in_domain, ros_env, stop_node  # noqa: F401  (fixtures)
 
 
 @pytest.fixture(autouse=True)
@@ -15,3 +15,15 @@ def _rclpy_context_released():
     except ImportError:
         return
     rclpy.try_shutdown()
+
+
+@pytest.fixture(scope='module', autouse=True)
+def _node_processes_stopped():
+    """At the end of a test module, stop every node process it started and left running
+    (a test that failed between ``start_node`` and its ``stop_node``): a leaked node would
+    go on publishing into the domain, and use CPU, for the rest of the suite."""
+    yield
+    while STARTED:
+        proc = STARTED.pop()
+        if proc.poll() is None:
+            stop_node(proc, timeout=10)

@@ -87,7 +87,11 @@ def start_node(argv, env, log):
     with open(log, 'w') as out:
         proc = subprocess.Popen(argv, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
     proc.log = Path(log)
+    STARTED.append(proc)
     return proc
+
+
+STARTED = []     # every process start_node made; conftest.py stops the ones a module leaked
 
 
 def stop_node(proc, timeout=20):
