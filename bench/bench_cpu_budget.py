@@ -48,7 +48,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from benchutil import BenchError, Child, cpu_s, percentiles
+from benchutil import BackgroundSpin, BenchError, Child, cpu_s, percentiles
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -82,7 +82,6 @@ def echo_phase(a, env, logdir):
 
     from his_msgs.msg import VehicleState
     from his_ros import qos
-    from his_ros.runner import make_executor
     kid = Child('echo', [sys.executable, str(HERE / 'echo_node.py'), '--ros-args',
                          '-r', '__node:=echo', '-p', 'qos:=sensor',
                          '-p', 'output_topic:=/bench/vehicle_state_echo'], env, logdir)
@@ -91,13 +90,7 @@ def echo_phase(a, env, logdir):
     pub = node.create_publisher(VehicleState, '/his/vehicle_state', qos.SENSOR)
     node.create_subscription(VehicleState, '/bench/vehicle_state_echo',
                              lambda m: got.append(m.sample_index), qos.SENSOR)
-    ex = make_executor('events')
-    ex.add_node(node)
-    spinning = threading.Event()
-    spinning.set()
-    th = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.05)
-                                          for _ in iter(spinning.is_set, False)], daemon=True)
-    th.start()
+    spin = BackgroundSpin(node)
     try:
         end = time.monotonic() + a.startup_timeout
         while pub.get_subscription_count() < 1 or node.count_publishers(
@@ -121,10 +114,8 @@ def echo_phase(a, env, logdir):
         time.sleep(0.5)
         c1, w1 = cpu_s(kid.proc.pid), time.perf_counter_ns()
     finally:
-        spinning.clear()
-        th.join(2.0)
+        spin.stop()
         code = kid.stop()
-        ex.remove_node(node)
         node.destroy_node()
     cpu = c1 - c0
     return {'published': n, 'echoed': len(got), 'cpu_s': cpu,
@@ -212,7 +203,6 @@ def stack_phase(a, env, logdir):
     from his_msgs.msg import CircuitConfig, RunStatus, ServoCommand
     from his_ros import qos
     from his_ros.convert import stamp_ns
-    from his_ros.runner import make_executor
     bag = Path(logdir) / 'bag'
     cmd = [sys.executable, '-m', 'his.cli', 'launch', str(a.stack),
            '--set', f'plant.duration_s={a.duration}', '--set', f'recorder.bag_path={bag}',
@@ -232,13 +222,7 @@ def stack_phase(a, env, logdir):
     node.create_subscription(CircuitConfig, '/his/circuit_config', lambda m: config.append(
         (time.time_ns(), stamp_ns(m.header.stamp))), qos.SENSOR)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
-    ex = make_executor('events')
-    ex.add_node(node)
-    spinning = threading.Event()
-    spinning.set()
-    th = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.05)
-                                          for _ in iter(spinning.is_set, False)], daemon=True)
-    th.start()
+    spin = BackgroundSpin(node)
     pids, out = {}, []
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
@@ -261,9 +245,7 @@ def stack_phase(a, env, logdir):
     reader.join(5)
     time.sleep(0.3)
     sampler.running = False
-    spinning.clear()
-    th.join(2.0)
-    ex.remove_node(node)
+    spin.stop()
     node.destroy_node()
     (Path(logdir) / 'stack.log').write_text(''.join(out))
     t_run = next((t for t, s, _ in status if s == RunStatus.RUNNING), None)

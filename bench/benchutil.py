@@ -78,3 +78,29 @@ def make_states(n, seed):
     qd = rng.standard_normal((n, 7)) * [0.3, 0.2, 0.2, 0.5, 0.5, 0.5, 0.5]
     zg = rng.standard_normal((n, 4)) * 0.05
     return q, qd, zg
+
+
+class BackgroundSpin:
+    """Spin ``node`` on an events executor in a daemon thread until :meth:`stop`, which
+    also takes the node off the executor (the caller destroys it)."""
+
+    def __init__(self, node):
+        import threading
+
+        from his_ros.runner import make_executor
+        self.node = node
+        self.ex = make_executor('events')
+        self.ex.add_node(node)
+        self._on = threading.Event()
+        self._on.set()
+        self._th = threading.Thread(target=self._run, daemon=True)
+        self._th.start()
+
+    def _run(self):
+        while self._on.is_set():
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def stop(self, timeout=2.0):
+        self._on.clear()
+        self._th.join(timeout)
+        self.ex.remove_node(self.node)
