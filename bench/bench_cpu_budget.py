@@ -196,6 +196,33 @@ def bag_counts(bag):
         return {c.topic: c.msgcount for c in reader.connections}
 
 
+def split_container_cpu(cpu, diag, handled_in, node_diag):
+    """Per-node figures for the nodes of a container process (his_ros.container).
+
+    A container is one process: its window CPU (``cpu[<container>]``) is split over its
+    nodes by their ``container_cpu_s`` on /diagnostics (each node's thread CPU, in-process
+    deliveries charged to the receiving node; the driver also carries the executor).
+    """
+    shares = {}
+    for name, vals in diag.items():
+        if 'container_cpu_s' in vals:
+            shares[name.rstrip('/').rsplit('/', 1)[-1]] = float(vals['container_cpu_s'])
+    total = sum(shares.values())
+    units = [u for u in cpu if u not in shares and u not in LOOP_NODES]
+    if not shares or total <= 0 or len(units) != 1:
+        return
+    unit = cpu.pop(units[0])
+    for name, used in shares.items():
+        f = used / total
+        handled = handled_in.get(name, lambda d: 0)(node_diag(name))
+        cpu[name] = {'cores': round(unit['cores'] * f, 3),
+                     'us_per_sample': round(unit['us_per_sample'] * f, 1),
+                     'messages_in': handled,
+                     'us_per_message_in': round(unit['us_per_sample'] * f * unit.get(
+                         'samples', 0) / max(handled, 1), 1) if unit.get('samples') else 0.0,
+                     'process': units[0]}
+
+
 def stack_phase(a, env, logdir):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -276,9 +303,10 @@ def stack_phase(a, env, logdir):
         used = c1[name][1] - c0[name][1]
         handled = handled_in.get(name, lambda d: 0)(node_diag(name))
         cpu[name] = {'cores': round(used / span, 3) if span > 0 else float('nan'),
-                     'us_per_sample': round(used / n_samples * 1e6, 1),
+                     'us_per_sample': round(used / n_samples * 1e6, 1), 'samples': n_samples,
                      'messages_in': handled,
                      'us_per_message_in': round(used / max(handled, 1) * 1e6, 1)}
+    split_container_cpu(cpu, diag, handled_in, node_diag)
     loop = sum(cpu[n]['cores'] for n in LOOP_NODES if n in cpu)
     sv = np.array([(r - s) * 1e-9 for r, s, _ in servo])
     cf = np.array([(r - s) * 1e-9 for r, s in config])

@@ -22,6 +22,7 @@ setup(
             'recorder = his_ros.recorder_node:main',
             'bag_player = his_ros.bag_player:main',
             'live_view_node = his_ros.live_view_node:main',
+            'container = his_ros.container:main',
         ],
     },
 )

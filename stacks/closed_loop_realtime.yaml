@@ -1,6 +1,9 @@
 # The active-HIS closed loop of stacks/closed_loop.yaml on the wall clock: plant (timing
 # realtime, actuation enabled) -> MEM -> valve supervisor + H-infinity controller -> plant,
-# plus the recorder, each a separate process, best-effort (sensor) QoS on the data topics.
+# plus the recorder, best-effort (sensor) QoS on the data topics. The five nodes share one
+# process (container: loop, his_ros/container): one executor, in-process delivery between
+# them, DDS to every other process (docs/realtime.md). `his launch --no-containers` (or
+# stacks/closed_loop_realtime_split.yaml) runs the same nodes one per process.
 # Parameters: config/closed_loop_realtime.yaml. The plant starts first but publishes sample 0
 # only once the other nodes subscribe (realtime.start), so the bag holds the run from t = 0.
 # tests/integration/closed_loop/test_realtime_stack.py runs it.
@@ -8,19 +11,24 @@ name: closed_loop_realtime
 parameters: ../config/closed_loop_realtime.yaml
 nodes:
   - name: plant
+    container: loop
     package: his_plant_node
     executable: plant_node
     ends_stack: true
   - name: mem
+    container: loop
     package: his_mem_node
     executable: mem_node
   - name: supervisor
+    container: loop
     package: his_controller_node
     executable: valve_supervisor_node
   - name: controller
+    container: loop
     package: his_controller_node
     executable: hinf_controller_node
   - name: recorder
+    container: loop
     package: his_ros
     executable: recorder
     stop_timeout_s: 15.0

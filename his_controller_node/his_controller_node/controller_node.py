@@ -28,7 +28,6 @@ import time
 from collections import deque
 
 import numpy as np
-from rclpy.node import Node
 
 from his.control.command import ConfigInput, SwitchedCommand, eta_from_mem, eta_from_nn
 from his.control.gains import load_gains, shipped_gains_path
@@ -45,6 +44,7 @@ from his_msgs.msg import (
 )
 from his_ros import qos
 from his_ros.cdr import codec
+from his_ros.composition import HisNode
 from his_ros.convert import decode_counted, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.lockstep import StepAcker
@@ -61,7 +61,7 @@ def config_input(msg):
                        msg.pressure_scale)
 
 
-class ControllerNode(Node):
+class ControllerNode(HisNode):
     """Switched H-infinity state-feedback controller node."""
 
     def __init__(self, stop):
@@ -177,6 +177,11 @@ class ControllerNode(Node):
 
     def spin_step(self, executor):
         executor.spin_once(timeout_sec=0.01)
+        self.poll()
+
+    def poll(self):
+        """Serve the states still waiting for their lock-step inputs (their wait may have
+        timed out); a container (his_ros.container) calls it after every loop step."""
         if self.pending:
             self._drain()
 
@@ -227,6 +232,10 @@ class ControllerNode(Node):
         self.diag.count('commands')
         if self.n_cmd % 1000 == 0:
             self.diag.set_value('saturated', self.n_sat)
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = ControllerNode
 
 
 def main(args=None):

@@ -22,7 +22,6 @@ import dataclasses
 import time
 
 import numpy as np
-from rclpy.node import Node
 
 from his.control.supervisor import SupervisorParams, ValveSupervisor
 from his.errors import ParameterError
@@ -44,6 +43,7 @@ from his_msgs.msg import (
     SuspensionMeasurement,
 )
 from his_ros import qos
+from his_ros.composition import HisNode
 from his_ros.convert import decode_counted, ns_to_stamp, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.lockstep import StepAcker
@@ -57,7 +57,7 @@ _TUNING = ('dwell_time_s', 'ratio_hysteresis', 'min_ratio', 'release_fraction',
 _MEM_BODY = (mode_index('body_bounce'), mode_index('body_pitch'), mode_index('body_roll'))
 
 
-class SupervisorNode(Node):
+class SupervisorNode(HisNode):
     """Valve reconfiguration supervisor node."""
 
     def __init__(self, stop):
@@ -249,6 +249,10 @@ class SupervisorNode(Node):
         self.diag.set_value('phase', out.phase)
         self.diag.set_value('transitions', self.n_transitions)
         self.diag.set_value('faults', '; '.join(out.faults) or 'none')
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = SupervisorNode
 
 
 def main(args=None):

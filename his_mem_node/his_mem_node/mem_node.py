@@ -12,8 +12,6 @@ unaffected. Stamps from the future and clock jumps follow his_ros.time_guard.
 
 import time
 
-from rclpy.node import Node
-
 from his.errors import ParameterError
 from his.mem import MotionModeEnergy
 from his.mem.energy import DEFAULT_ALPHA_J, DEFAULT_BETA_J, DEFAULT_MIN_TOTAL_ENERGY_J
@@ -24,6 +22,7 @@ from his.ranges import all_finite
 from his_msgs.msg import ModeEnergy, VehicleState
 from his_ros import qos
 from his_ros.cdr import codec
+from his_ros.composition import HisNode
 from his_ros.convert import decode_counted, fill_mode_energy_sample, stamp_ns, state_arrays
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import StepAcker
@@ -66,7 +65,7 @@ def _thresholds(p):
     return ''
 
 
-class MemNode(Node):
+class MemNode(HisNode):
     """MEM detector node."""
 
     def __init__(self, stop):
@@ -143,6 +142,10 @@ class MemNode(Node):
         self.diag.record_latency(time.perf_counter() - t0)               # ... -> published
         self.acker.ack(msg.header, msg.sample_index)
 
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = MemNode
 
 
 def main(args=None):

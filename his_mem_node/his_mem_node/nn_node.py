@@ -18,8 +18,6 @@ stamps).
 
 import time
 
-from rclpy.node import Node
-
 from his.mem.modes import mode_index
 from his.nn.classifier import ModeRatioClassifier, StreamingEstimator
 from his.nn.fullcar import FullCarClassifier, FullCarStreamingEstimator
@@ -28,6 +26,7 @@ from his.params.vehicle import DEFAULT_VEHICLE
 from his.ranges import all_finite
 from his_msgs.msg import ModeRatioEstimate, ModeRatioFullEstimate, SuspensionMeasurement
 from his_ros import qos
+from his_ros.composition import HisNode
 from his_ros.convert import decode_counted, measurement_channels, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import StepAcker
@@ -65,7 +64,7 @@ SPECS = (
 )
 
 
-class NnNode(Node):
+class NnNode(HisNode):
     """Neural-network mode-ratio estimator node."""
 
     def __init__(self, stop):
@@ -208,6 +207,10 @@ class NnNode(Node):
         out.energy_feature_total = r['energy']
         return out
 
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = NnNode
 
 
 def main(args=None):

@@ -14,7 +14,6 @@ for longer than ``max_invalid_s`` the node stops publishing and says why (ERROR 
 import time
 
 import numpy as np
-from rclpy.node import Node
 
 from his.errors import ParameterError
 from his.estimate import (
@@ -30,6 +29,7 @@ from his.params import load_vehicle
 from his.params.vehicle import DEFAULT_VEHICLE
 from his_msgs.msg import RigCommand, SuspensionMeasurement, VehicleState
 from his_ros import qos
+from his_ros.composition import HisNode
 from his_ros.convert import decode_counted, stamp_ns
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import StepAcker
@@ -76,7 +76,7 @@ def _check(p):
     return ''
 
 
-class StateEstimatorNode(Node):
+class StateEstimatorNode(HisNode):
     """Kalman-filter state estimator node."""
 
     def __init__(self, stop):
@@ -181,6 +181,10 @@ class StateEstimatorNode(Node):
         self.diag.set_value('steady_gain', s.steady)
         for c, r in zip(self.channels, self.kf.innovation_rms(), strict=True):
             self.diag.set_value(f'innovation_rms_{c}', f'{r:.3g}')
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = StateEstimatorNode
 
 
 def main(args=None):

@@ -47,7 +47,6 @@ The run ends after ``duration_s`` (then the node exits 0) or on SIGINT.
 import time
 
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from his.errors import ParameterError
@@ -60,6 +59,7 @@ from his_plant_node.parameters import SPECS
 from his_ros import qos
 from his_ros.actuation import ActuationInput
 from his_ros.cdr import codec
+from his_ros.composition import HisNode
 from his_ros.convert import fill_measurement, ns_to_stamp
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.lockstep import AckBarrier
@@ -72,7 +72,7 @@ SERVE_PERIOD_S = 0.005
 
 
 
-class PlantNode(Node):
+class PlantNode(HisNode):
     """Simulated vehicle plant (7-DOF linear or 10-DOF nonlinear)."""
 
     def __init__(self, stop):
@@ -237,11 +237,12 @@ class PlantNode(Node):
     def _realtime_step(self, executor):
         """Publish every sample that is due by the wall clock (never skipping one: the time
         base does not drift); a sample published more than ``realtime.max_lag_s`` after its
-        due time is an overrun (counted, WARN), the largest lag is ``max_lag_s``."""
+        due time is an overrun (counted, WARN), the largest lag is ``max_lag_s``. A stop
+        request ends a catch-up burst at once (SIGINT is honoured however far behind)."""
         dt, max_lag = self.plant.dt, self.p['realtime.max_lag_s']
         due = int((time.monotonic() - self.started) / dt)
         served = time.monotonic()
-        while self.plant.index < due and not self._done():
+        while self.plant.index < due and not self._done() and not self.stop:
             self._publish(self.plant.step(f_act=self._f_act()))
             now = time.monotonic()
             if now - served > SERVE_PERIOD_S:   # a long burst still reads its inputs
@@ -270,6 +271,10 @@ class PlantNode(Node):
             executor.spin_once(timeout_sec=0.05)
         self.get_logger().info(f'run {"finished" if finished else "stopped"} after '
                                f'{self.plant.index + 1} samples ({self.plant.t:.3f} s)')
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = PlantNode
 
 
 def main(args=None):

@@ -21,7 +21,6 @@ import importlib
 import time
 
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -31,6 +30,7 @@ from his.bag.msgdefs import same_definition
 from his.bag.playback import SimClock, due_time, playback_qos, select_topics
 from his.errors import BagError, HisError, ParameterError
 from his_ros import qos
+from his_ros.composition import HisNode
 from his_ros.convert import ns_to_stamp
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import AckBarrier
@@ -92,7 +92,7 @@ def message_class(msgtype):
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
-class BagPlayerNode(Node):
+class BagPlayerNode(HisNode):
     """Bag player node."""
 
     def __init__(self, stop):
@@ -282,6 +282,10 @@ class BagPlayerNode(Node):
         self.get_logger().info(
             f'{self.stop.reason or "stopped"}: published {c["published"]} messages, skipped '
             f'{c["skipped_corrupt"]} undecodable, {c["skipped_topics"]} topics not played')
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = BagPlayerNode
 
 
 def main(args=None):

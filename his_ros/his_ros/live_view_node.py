@@ -21,7 +21,6 @@ import time
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
@@ -41,6 +40,7 @@ from his.live.server import CLIENT_FAULTS, LiveServer
 from his.mem import MODE_NAMES
 from his.params.vehicle import load_vehicle
 from his_ros.bag_player import message_class
+from his_ros.composition import HisNode
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare, group
 from his_ros.runner import executor_param, run
@@ -79,7 +79,7 @@ RELAY_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                        history=HistoryPolicy.KEEP_LAST, depth=1)
 
 
-class LiveViewNode(Node):
+class LiveViewNode(HisNode):
     """Foxglove live view node."""
 
     def __init__(self, stop):
@@ -277,6 +277,10 @@ class LiveViewNode(Node):
         self.get_logger().info(
             f'{self.stop.reason or "stopped"}: relayed {sum(g.released.values())} of '
             f'{sum(g.offered.values())} samples ({sum(g.superseded.values())} superseded)')
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = LiveViewNode
 
 
 def main(args=None):

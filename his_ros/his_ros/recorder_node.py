@@ -27,7 +27,6 @@ import importlib
 import time
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 
@@ -35,6 +34,7 @@ from his.bag import BagWriter, full_definition
 from his.bag.msgdefs import type_description_hash
 from his.errors import ParameterError
 from his_ros import qos
+from his_ros.composition import HisNode
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import StepAcker
 from his_ros.params import Param, declare
@@ -78,7 +78,7 @@ def _message_class(msgtype):
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
-class RecorderNode(Node):
+class RecorderNode(HisNode):
     """Bag recorder node."""
 
     def __init__(self, stop):
@@ -211,6 +211,10 @@ class RecorderNode(Node):
         self.writer.close()
         self.get_logger().info(
             f'closed {self.p["bag_path"]}: {self.writer.message_count} messages')
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = RecorderNode
 
 
 def main(args=None):

@@ -224,6 +224,59 @@ def _node_name(node, exc, args):
     return exe[:-3] if exe.endswith('.py') else (exe or 'node')
 
 
+def _param(nodes, name):
+    """``[(node, value)]`` of the nodes that declare parameter ``name``."""
+    return [(n, n.get_parameter(name).value) for n in nodes if n.has_parameter(name)]
+
+
+def _report(node, text, ok):
+    (node.get_logger().info if ok else node.get_logger().warning)(text)
+
+
+def place_process(nodes):
+    """Apply the real-time placement the ``nodes`` of this process ask for.
+
+    The smallest ``cpu_dma_latency_us`` >= 0 is held (PM QoS), the first ``cpu_affinity``
+    other than all CPUs is set, and the highest ``sched_priority`` > 0 is applied to every
+    thread (:func:`realtime_params`). Each outcome is logged by, and set on the diagnostics
+    of, the node that asked. Returns a callable that drops the PM QoS request (call it
+    after the middleware shut down).
+
+    Raises
+    ------
+    ParameterError
+        A ``cpu_affinity`` that names no CPU of this machine.
+    """
+    fd = None
+    lat = [(n, v) for n, v in _param(nodes, 'cpu_dma_latency_us') if v >= 0]
+    if lat:
+        node, us = min(lat, key=lambda item: item[1])
+        fd, held = hold_cpu_dma_latency(us)
+        _report(node, f'cpu_dma_latency: {held}', fd is not None)
+        for n, _ in lat:
+            if getattr(n, 'diag', None) is not None:
+                n.diag.set_value('cpu_dma_latency', held)
+    for node, cpus in _param(nodes, 'cpu_affinity'):
+        placed = apply_cpu_affinity(cpus)
+        if placed != 'all':
+            if getattr(node, 'diag', None) is not None:
+                node.diag.set_value('cpu_affinity', placed)
+            break
+    prio = [(n, v) for n, v in _param(nodes, 'sched_priority') if v]
+    if prio:
+        node, level = max(prio, key=lambda item: item[1])
+        sched = apply_sched_priority(level)
+        _report(node, f'scheduling: {sched}', sched.startswith('SCHED_FIFO'))
+        for n, _ in prio:
+            if getattr(n, 'diag', None) is not None:
+                n.diag.set_value('scheduling', sched)
+
+    def release():
+        if fd is not None:
+            os.close(fd)
+    return release
+
+
 def run(node_factory, args=None):
     """Run a node built by ``node_factory(stop_flag)`` until it or a signal stops it.
 
@@ -243,27 +296,11 @@ def run(node_factory, args=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
-    qos_fd = None
+    release = None
     try:
         node = node_factory(stop)
         check_overrides(node)
-        if node.has_parameter('cpu_dma_latency_us') and \
-                node.get_parameter('cpu_dma_latency_us').value >= 0:
-            qos_fd, held = hold_cpu_dma_latency(node.get_parameter('cpu_dma_latency_us').value)
-            (node.get_logger().info if qos_fd is not None else node.get_logger().warning)(
-                f'cpu_dma_latency: {held}')
-            if getattr(node, 'diag', None) is not None:
-                node.diag.set_value('cpu_dma_latency', held)
-        if node.has_parameter('cpu_affinity'):
-            cpus = apply_cpu_affinity(node.get_parameter('cpu_affinity').value)
-            if cpus != 'all' and getattr(node, 'diag', None) is not None:
-                node.diag.set_value('cpu_affinity', cpus)
-        if node.has_parameter('sched_priority') and node.get_parameter('sched_priority').value:
-            sched = apply_sched_priority(node.get_parameter('sched_priority').value)
-            log = node.get_logger()
-            (log.info if sched.startswith('SCHED_FIFO') else log.warning)(f'scheduling: {sched}')
-            if getattr(node, 'diag', None) is not None:
-                node.diag.set_value('scheduling', sched)
+        release = place_process([node])
         executor = make_executor(_executor_kind(node))
         executor.add_node(node)
         step = getattr(node, 'spin_step', None) or (lambda ex: ex.spin_once(timeout_sec=0.05))
@@ -282,6 +319,6 @@ def run(node_factory, args=None):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        if qos_fd is not None:
-            os.close(qos_fd)           # drops the PM QoS request
+        if release is not None:
+            release()                  # drops the PM QoS request
     return code

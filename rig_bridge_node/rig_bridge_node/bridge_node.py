@@ -17,7 +17,6 @@ import time
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.node import Node
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
@@ -33,6 +32,7 @@ from his.rig.limits import RigLimits
 from his.rig.watchdog import Watchdog
 from his_msgs.msg import CircuitConfig, RigCommand, ServoCommand, SuspensionMeasurement
 from his_ros import qos
+from his_ros.composition import HisNode
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.params import Param, declare, group
 from his_ros.runner import run
@@ -94,7 +94,7 @@ def _declare(node, specs, strict=True):
         raise ParameterError(f'{node.get_name()}: {exc}') from None
 
 
-class RigBridgeNode(Node):
+class RigBridgeNode(HisNode):
     """Rig bridge node."""
 
     def __init__(self, stop):
@@ -332,6 +332,10 @@ class RigBridgeNode(Node):
             executor.spin_once(timeout_sec=0.05)
         self.get_logger().info(f'rig bridge stopped after {self.k} cycles '
                                f'(state {self.bridge.state})')
+
+
+#: The class his_ros.container builds (the node can share a process with others).
+NODE = RigBridgeNode
 
 
 def main(args=None):

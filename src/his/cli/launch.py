@@ -10,6 +10,9 @@ def _launch(args):
         from his.launch.hosts import for_host
         # checked against the whole installation, so one command line serves every host
         stack, overrides = for_host(apply_overrides(stack, args.set), args.host), None
+    if args.no_containers:
+        from his.launch.containers import without_containers
+        stack = without_containers(stack)
     if args.view:
         from his.launch.view import with_view
         stack = with_view(stack, host=args.view_host, port=args.view_port)
@@ -42,6 +45,9 @@ def register(subparsers):
                              'host NAME (docs/deployment.md); --set may name nodes of any host')
     parser.add_argument('--dry-run', action='store_true',
                         help='print the command lines and exit')
+    parser.add_argument('--no-containers', action='store_true',
+                        help="run every node in a process of its own, ignoring the nodes' "
+                             'container: keys (docs/realtime.md)')
     parser.add_argument('--view', action='store_true',
                         help='add the Foxglove live view (his_ros/live_view_node, node name '
                              'live_view; docs/live-view.md)')

@@ -1,6 +1,7 @@
 """Process supervision for ``his launch``: start, watch and stop the nodes of a stack.
 
-Each node runs as its own OS process in its own process group (so a terminal
+Each node runs as its own OS process (or, with ``container:``, a group of nodes shares
+one: :mod:`his.launch.containers`) in its own process group (so a terminal
 Ctrl-C reaches only the launcher, which forwards it). Output lines are copied
 to the launcher's stdout with a ``[name]`` prefix by one thread per node.
 
@@ -20,7 +21,8 @@ import sys
 import threading
 import time
 
-from his.launch.stack import KILL_AFTER_TERM_S, apply_overrides, node_command
+from his.launch.containers import launch_units
+from his.launch.stack import KILL_AFTER_TERM_S, apply_overrides
 
 _POLL_S = 0.05
 _CLEAN_AFTER_SIGINT = (0, -signal.SIGINT, 128 + signal.SIGINT)
@@ -101,7 +103,7 @@ class ProcessSupervisor:
         self.stack = stack
         self.out = out if out is not None else sys.stdout
         self.env = dict(os.environ if env is None else env)
-        self.nodes = [_Node(spec, node_command(stack, spec, prefixes)) for spec in stack.nodes]
+        self.nodes = [_Node(spec, argv) for spec, argv, _ in launch_units(stack, prefixes)]
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop_signal = None

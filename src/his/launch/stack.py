@@ -17,6 +17,8 @@ A stack file is YAML::
         env: {}
         stop_timeout_s: 5.0               # s, grace after SIGINT before SIGTERM
         start_delay_s: 0.0                # s
+        container: loop                   # optional: nodes sharing a name run in one
+                                          # process (his.launch.containers)
     hosts:                                # optional: host -> its nodes (his.launch.hosts)
       sim: [plant]
 
@@ -38,7 +40,7 @@ from his.yamlio import load_yaml
 STACK_KEYS = ('name', 'parameters', 'nodes', 'hosts')
 NODE_KEYS = (
     'name', 'package', 'executable', 'ends_stack', 'parameters', 'param_overrides',
-    'remappings', 'namespace', 'args', 'env', 'stop_timeout_s', 'start_delay_s')
+    'remappings', 'namespace', 'args', 'env', 'stop_timeout_s', 'start_delay_s', 'container')
 #: s, the wait after SIGTERM before SIGKILL
 KILL_AFTER_TERM_S = 2.0
 
@@ -66,6 +68,7 @@ class NodeSpec:
     env: dict = dataclasses.field(default_factory=dict)
     stop_timeout_s: float = 5.0
     start_delay_s: float = 0.0
+    container: str | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +167,11 @@ def _node(raw, index, base_dir, source):
     if not isinstance(ends_stack, bool):
         raise StackError(f'{_where(source, index, "ends_stack")}: expected true or false, '
                          f'got {ends_stack!r}')
+    container = raw.get('container')
+    if container is not None and (not isinstance(container, str)
+                                  or not _NODE_NAME_RE.match(container)):
+        raise StackError(f'{_where(source, index, "container")}: expected a process name '
+                         f'(letters, digits, underscores), got {container!r}')
     params = raw.get('parameters') or []
     if isinstance(params, str):
         params = [params]
@@ -199,6 +207,7 @@ def _node(raw, index, base_dir, source):
                                 _where(source, index, 'stop_timeout_s'), 5.0),
         start_delay_s=_seconds(raw.get('start_delay_s'),
                                _where(source, index, 'start_delay_s'), 0.0),
+        container=container,
     )
 
 

@@ -1,0 +1,141 @@
+"""In-process delivery between the nodes of one container (his_ros.composition).
+
+Real rclpy nodes in this process on a private domain: two nodes on a LocalBus and a plain
+node outside it (a peer in "another process" as far as the bus knows).
+"""
+
+import time
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.node import Node  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+
+from his.launch.domain import claim_domain, release_domain  # noqa: E402
+from his_msgs.msg import VehicleState  # noqa: E402
+from his_ros import qos  # noqa: E402
+from his_ros.composition import CpuLedger, HisNode, LocalBus, building  # noqa: E402
+
+
+@pytest.fixture
+def ctx(monkeypatch):
+    dom = claim_domain()
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(dom))
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    rclpy.init()
+    bus = LocalBus()
+    with building(bus, ['--ros-args', '-r', '__node:=alpha']):
+        a = HisNode('a')
+    with building(bus, ['--ros-args', '-r', '__node:=beta', '-r', '/u:=/u_remapped']):
+        b = HisNode('b')
+    peer = Node('peer')
+    try:
+        yield bus, a, b, peer
+    finally:
+        for n in (a, b, peer):
+            n.destroy_node()
+        rclpy.try_shutdown()
+        release_domain(dom)
+
+
+def spin_until(nodes, cond, timeout=20.0):
+    ex = rclpy.executors.SingleThreadedExecutor()
+    for n in nodes:
+        ex.add_node(n)
+    end = time.monotonic() + timeout
+    while not cond() and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.02)
+    for n in nodes:
+        ex.remove_node(n)
+    return cond()
+
+
+def state(index):
+    msg = VehicleState()
+    msg.sample_index = index
+    return msg
+
+
+def test_each_node_gets_its_own_command_line(ctx):
+    bus, a, b, _ = ctx
+    assert (a.get_name(), b.get_name()) == ('alpha', 'beta')
+    assert a.bus is bus and b.bus is bus
+
+
+def test_in_process_delivery_keeps_each_reader_form_and_order(ctx):
+    bus, a, b, _ = ctx
+    pub = a.create_publisher(VehicleState, '/t', qos.SENSOR)
+    raw, typed = [], []
+    b.create_subscription(VehicleState, '/t', raw.append, qos.SENSOR, raw=True)
+    b.create_subscription(VehicleState, '/t', typed.append, qos.SENSOR)
+    bus.activate()
+    assert bus.dds_readers() == {}             # a local writer: no DDS reader for /t
+    msg = state(7)
+    pub.publish(msg)                           # a message ...
+    pub.publish(serialize_message(state(8)))   # ... and CDR bytes
+    assert raw == [serialize_message(state(7)), serialize_message(state(8))]
+    assert [m.sample_index for m in typed] == [7, 8]
+    msg.sample_index = 99                      # the writer reuses its message object
+    assert typed[0].sample_index == 7          # what the reader kept does not change
+    assert pub.get_subscription_count() == 2
+    assert a.count_subscribers('/t') == 2
+
+
+def test_outside_reader_gets_dds_only_once_matched_and_no_duplicates(ctx):
+    bus, a, b, peer = ctx
+    pub = a.create_publisher(VehicleState, '/t', qos.SENSOR)
+    local, outside = [], []
+    b.create_subscription(VehicleState, '/t', local.append, qos.SENSOR, raw=True)
+    bus.activate()
+    pub.publish(state(1))
+    assert pub._dds.get_subscription_count() == 0      # nobody outside: nothing to DDS
+    peer.create_subscription(VehicleState, '/t', outside.append, qos.SENSOR)
+    assert spin_until([peer, a], lambda: pub._dds.get_subscription_count() == 1)
+    for i in range(2, 6):
+        pub.publish(state(i))
+    assert spin_until([peer, a, b], lambda: len(outside) >= 4)
+    assert [m.sample_index for m in outside] == [2, 3, 4, 5]
+    assert len(local) == 5                     # every sample once, the DDS copies not again
+
+
+def test_topic_from_outside_is_taken_once_and_fanned_out(ctx):
+    bus, _, b, peer = ctx
+    pub = peer.create_publisher(VehicleState, '/u_remapped', qos.SENSOR)
+    raw, typed = [], []
+    b.create_subscription(VehicleState, '/u', raw.append, qos.SENSOR, raw=True)   # remapped
+    b.create_subscription(VehicleState, '/u', typed.append, qos.SENSOR)
+    bus.activate()
+    assert bus.dds_readers() == {'/u_remapped': 1}     # one DDS reader for both
+    assert spin_until([peer, b], lambda: pub.get_subscription_count() == 1)
+    pub.publish(state(3))
+    assert spin_until([peer, b], lambda: raw and typed)
+    assert typed[0].sample_index == 3 and len(raw) == 1
+
+
+def test_outside_publisher_on_an_in_process_topic_is_reported(ctx):
+    bus, a, b, peer = ctx
+    a.create_publisher(VehicleState, '/t', qos.SENSOR)
+    b.create_subscription(VehicleState, '/t', lambda m: None, qos.SENSOR)
+    bus.activate()
+    assert bus.foreign_publishers(a) == {}
+    peer.create_publisher(VehicleState, '/t', qos.SENSOR)
+    assert spin_until([peer, a], lambda: bus.foreign_publishers(a) == {'/t': 1})
+
+
+def test_ledger_charges_nested_work_to_the_callee():
+    ledger = CpuLedger()
+
+    def busy(s):
+        end = time.thread_time() + s
+        while time.thread_time() < end:
+            pass
+
+    def outer():
+        busy(0.02)
+        ledger.run('inner', busy, 0.05)
+
+    ledger.run('outer', outer)
+    assert ledger.used['inner'] == pytest.approx(0.05e9, rel=0.2)
+    assert ledger.used['outer'] == pytest.approx(0.02e9, rel=0.3)
