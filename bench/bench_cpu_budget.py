@@ -52,7 +52,12 @@ from benchutil import BackgroundSpin, BenchError, Child, cpu_s, percentiles
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-LOOP_NODES = ('plant', 'mem', 'supervisor', 'controller', 'recorder')
+LOOP_NODES = ('plant', 'mem', 'supervisor', 'controller', 'recorder',
+              'executor')   # a container's executor (split_container_cpu)
+#: --layouts: name -> stack file (stacks/)
+LAYOUTS = {'control_container': 'closed_loop_realtime.yaml',
+           'split': 'closed_loop_realtime_split.yaml',
+           'composed': 'closed_loop_realtime_composed.yaml'}
 TARGETS = {'overrun_pct': 0.1, 'late_pct': 0.1, 'servo_p99_ms': 3.0, 'mode_p99_ms': 5.0,
            'cores': 1.2}
 
@@ -201,12 +206,15 @@ def split_container_cpu(cpu, diag, handled_in, node_diag):
 
     A container is one process: its window CPU (``cpu[<container>]``) is split over its
     nodes by their ``container_cpu_s`` on /diagnostics (each node's thread CPU, in-process
-    deliveries charged to the receiving node; the driver also carries the executor).
+    deliveries charged to the receiving node; the driver also carries the executor; without
+    a driver the executor is a row of its own, ``executor``).
     """
     shares = {}
     for name, vals in diag.items():
         if 'container_cpu_s' in vals:
             shares[name.rstrip('/').rsplit('/', 1)[-1]] = float(vals['container_cpu_s'])
+        if 'container_executor_cpu_s' in vals:
+            shares['executor'] = float(vals['container_executor_cpu_s'])
     total = sum(shares.values())
     units = [u for u in cpu if u not in shares and u not in LOOP_NODES]
     if not shares or total <= 0 or len(units) != 1:
@@ -334,12 +342,45 @@ def stack_phase(a, env, logdir):
             'health': health}
 
 
+def report_stack(s, echo):
+    """Print a stack phase's figures and the PASS/FAIL of each target."""
+    echo_us = (echo or {}).get('us_per_message_in_out', float('nan'))
+    print(f'stack exit {s["exit_code"]}, {s["samples"]} samples; per node (cores, us CPU '
+          f'per 1 kHz sample, us per message taken in; echo {echo_us:.1f} us/message):')
+    for name, c in s['cpu'].items():
+        print(f'  {name:>11}: {c["cores"]:.3f} cores, {c["us_per_sample"]:7.1f} us/sample, '
+              f'{c["us_per_message_in"]:6.1f} us/message in ({c["messages_in"]} in)')
+    print('  topics: ' + ', '.join(f'{t} {v["rate_hz"]:.0f} Hz'
+                                   for t, v in s['topics'].items()))
+    h, sv, md = s['health'], s['servo_ms'], s['mode_ms']
+    print(f'  servo loop (due time -> ServoCommand here) p50 {sv["p50"]:.2f} p99 '
+          f'{sv["p99"]:.2f} max {sv["max"]:.1f} ms over {s["servo_n"]}; mode path (due '
+          f'time -> CircuitConfig) p50 {md["p50"]:.2f} p99 {md["p99"]:.2f} max '
+          f'{md["max"]:.1f} ms over {s["mode_n"]}')
+    print(f'  health: {h}')
+    t = TARGETS
+    checks = (('plant overruns <= 0.1 %', h['overrun_pct'] <= t['overrun_pct'],
+               f'{h["overrun_pct"]:.2f} %'),
+              ('controller late drops <= 0.1 %', h['late_pct'] <= t['late_pct'],
+               f'{h["late_pct"]:.2f} %'),
+              ('servo loop p99 < 3 ms', sv['p99'] < t['servo_p99_ms'], f'{sv["p99"]:.2f} ms'),
+              ('mode path p99 < 5 ms', md['p99'] < t['mode_p99_ms'], f'{md["p99"]:.2f} ms'),
+              ('whole loop <= 1.2 cores', s['loop_cores'] <= t['cores'],
+               f'{s["loop_cores"]:.3f} cores'))
+    for what, ok, val in checks:
+        print(f'target {what}: {"PASS" if ok else "FAIL"} ({val})')
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--duration', type=float, default=20.0, help='run length per phase (s)')
     ap.add_argument('--rate', type=float, default=1000.0, help='echo publish rate (Hz)')
     ap.add_argument('--dt-ms', type=float, default=1.0, help="the stack's plant step (ms)")
     ap.add_argument('--stack', default=str(REPO / 'stacks' / 'closed_loop_realtime.yaml'))
+    ap.add_argument('--layouts', action='store_true',
+                    help='run the stack phase for the three process layouts of the real-time '
+                         'stack in one run: control container (closed_loop_realtime.yaml), '
+                         'one process per node (_split), all in one (_composed)')
     ap.add_argument('--set', action='append', default=[], help='extra his launch --set')
     ap.add_argument('--phases', default='echo,checks,stack')
     ap.add_argument('--startup-timeout', type=float, default=90.0)
@@ -368,7 +409,15 @@ def main(argv=None):
         if 'checks' in a.phases:
             res['checks'] = checks_phase()
             print(f'checks (us of CPU per call): {res["checks"]}', flush=True)
-        if 'stack' in a.phases:
+        if 'stack' in a.phases and a.layouts:
+            res['layouts'] = {}
+            for name, stack in LAYOUTS.items():
+                a.stack = str(REPO / 'stacks' / stack)
+                print(f'# layout {name}: {stack}', flush=True)
+                res['layouts'][name] = s = stack_phase(a, env, tempfile.mkdtemp(
+                    prefix=f'{name}_', dir=logdir))
+                report_stack(s, res.get('echo'))
+        elif 'stack' in a.phases:
             res['stack'] = s = stack_phase(a, env, logdir)
     except BenchError as exc:
         print(f'error: {exc}', file=sys.stderr)
@@ -377,32 +426,7 @@ def main(argv=None):
         rclpy.try_shutdown()
     res['load_avg_end'] = load_avg()
     if 'stack' in res:
-        s = res['stack']
-        echo_us = res.get('echo', {}).get('us_per_message_in_out', float('nan'))
-        print(f'stack exit {s["exit_code"]}, {s["samples"]} samples; per node (cores, us CPU '
-              f'per 1 kHz sample, us per message taken in; echo {echo_us:.1f} us/message):')
-        for name, c in s['cpu'].items():
-            print(f'  {name:>11}: {c["cores"]:.3f} cores, {c["us_per_sample"]:7.1f} us/sample, '
-                  f'{c["us_per_message_in"]:6.1f} us/message in ({c["messages_in"]} in)')
-        print('  topics: ' + ', '.join(f'{t} {v["rate_hz"]:.0f} Hz'
-                                       for t, v in s['topics'].items()))
-        h, sv, md = s['health'], s['servo_ms'], s['mode_ms']
-        print(f'  servo loop (due time -> ServoCommand here) p50 {sv["p50"]:.2f} p99 '
-              f'{sv["p99"]:.2f} max {sv["max"]:.1f} ms over {s["servo_n"]}; mode path (due '
-              f'time -> CircuitConfig) p50 {md["p50"]:.2f} p99 {md["p99"]:.2f} max '
-              f'{md["max"]:.1f} ms over {s["mode_n"]}')
-        print(f'  health: {h}')
-        t = TARGETS
-        checks = (('plant overruns <= 0.1 %', h['overrun_pct'] <= t['overrun_pct'],
-                   f'{h["overrun_pct"]:.2f} %'),
-                  ('controller late drops <= 0.1 %', h['late_pct'] <= t['late_pct'],
-                   f'{h["late_pct"]:.2f} %'),
-                  ('servo loop p99 < 3 ms', sv['p99'] < t['servo_p99_ms'], f'{sv["p99"]:.2f} ms'),
-                  ('mode path p99 < 5 ms', md['p99'] < t['mode_p99_ms'], f'{md["p99"]:.2f} ms'),
-                  ('whole loop <= 1.2 cores', s['loop_cores'] <= t['cores'],
-                   f'{s["loop_cores"]:.3f} cores'))
-        for what, ok, val in checks:
-            print(f'target {what}: {"PASS" if ok else "FAIL"} ({val})')
+        report_stack(res['stack'], res.get('echo'))
     print(f'# load average at the end {res["load_avg_end"]}')
     if a.json:
         print(json.dumps(res))

@@ -7,7 +7,7 @@ from his.sim.plants import PLANT_DEFAULTS as _P
 from his.sim.plants import SUSPENSIONS
 from his_ros.diagnostics import diagnostics_param
 from his_ros.params import Param
-from his_ros.runner import realtime_params
+from his_ros.runner import executor_param, realtime_params
 
 SPECS = (
     Param('vehicle', DEFAULT_VEHICLE, str, 'vehicle parameter set: shipped name or YAML path'),
@@ -20,6 +20,7 @@ SPECS = (
           "< 0 = the scenario's duration (5 s without a scenario)", min=-1.0, max=1e7),
     Param('timing', 'lockstep', str, 'timing mode', choices=('lockstep', 'realtime')),
     *realtime_params(),
+    executor_param(),
     Param('frame_id', 'base_link', str, 'header frame_id (ISO 8855 vehicle frame)'),
     Param('state_topic', '/his/vehicle_state', str, 'VehicleState topic'),
     Param('measurement_topic', '/his/suspension_measurement', str, 'SuspensionMeasurement topic'),

@@ -31,10 +31,19 @@ reader is delivered as a fresh copy (serialise + deserialise, as DDS would), so 
 publisher that reuses its message object cannot change what a reader kept.
 
 Semantics against separate processes: in-process delivery is reliable, synchronous and in
-order whatever the QoS says (nothing is dropped, nothing is late). A publisher in another
-process on a topic that a container node also publishes is not heard by the container's
-readers of that topic; :meth:`LocalBus.foreign_publishers` reports such topics and the
-container counts them on /diagnostics (``foreign_publishers``).
+order whatever the QoS says (nothing is dropped, nothing is late). DDS cannot tell a reader
+which process a sample came from, so a topic is delivered in-process only while every
+publisher of it is in the container ("sealed"). Topics that many processes publish by
+design (:data:`OPEN_TOPICS`: /diagnostics, RunStatus, StepAck) are "open": their container
+readers read them through one DDS reader and get every publisher's samples, the
+container's own ones included, once each. When a publisher outside the container appears
+on a sealed topic (:meth:`LocalBus.foreign_publishers`, checked by the container every
+2 s), the topic is opened (:meth:`LocalBus.open_topic`) and a warning with the topic goes
+on /diagnostics (``foreign_publishers``); samples around the switch may be lost.
+
+Seen from another process, a topic's readers in one container count as one DDS reader
+(the shared one), or as none when the topic is sealed: a start condition counted from
+outside (the plant's ``lockstep.min_subscribers``) must count the container once.
 """
 
 import threading
@@ -46,6 +55,11 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 #: Topics rclpy itself publishes from inside Node.__init__: never delivered in-process.
 _INTERNAL_TOPICS = ('/parameter_events', '/rosout')
+#: Topics that nodes of several processes publish by design (every node its /diagnostics,
+#: plant / rig bridge / bag player a RunStatus, every lock-step participant a StepAck):
+#: "open" from the start, so their container readers read them through DDS and hear every
+#: publisher, the container's own ones included (module docstring).
+OPEN_TOPICS = ('/diagnostics', '/his/run_status', '/his/step_ack')
 
 _building = threading.local()
 
@@ -186,6 +200,7 @@ class LocalBus:
         self._writers = {}       # topic -> [LocalPublisher]
         self._shared = {}        # (topic, QoS) -> SharedReader
         self._local = {}         # topic -> [LocalSubscription] fed in-process (cache)
+        self.open_topics = set(OPEN_TOPICS)
         self.active = False
         self.ledger = CpuLedger()
 
@@ -213,8 +228,16 @@ class LocalBus:
         for topic in list(self._readers):
             self._reconcile(topic)
 
+    def open_topic(self, topic):
+        """Read ``topic`` through DDS from now on (a publisher outside the container
+        appeared): its container readers get a DDS reader, its container writers stop
+        delivering in-process."""
+        if topic not in self.open_topics:
+            self.open_topics.add(topic)
+            self._reconcile(topic)
+
     def _reconcile(self, topic):
-        local_writer = bool(self._writers.get(topic))
+        local_writer = bool(self._writers.get(topic)) and topic not in self.open_topics
         for sub in self._readers.get(topic, ()):
             if local_writer:
                 self._detach(sub)
@@ -280,7 +303,7 @@ class LocalBus:
         (whose samples the container's readers do not get), as ``{topic: count}``."""
         out = {}
         for topic, writers in self._writers.items():
-            if not writers or not self.readers(topic):
+            if not writers or not self.readers(topic) or topic in self.open_topics:
                 continue
             n = Node.count_publishers(node, topic) - len(writers)
             if n > 0:

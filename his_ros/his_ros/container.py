@@ -45,6 +45,8 @@ from his_ros.runner import StopFlag, make_executor, place_process
 
 #: s, period of the check for outside publishers on in-process topics
 FOREIGN_CHECK_S = 2.0
+#: CpuLedger name of the executor's own work in a container without a driver node
+EXECUTOR = '(executor)'
 #: s, period of the per-node CPU figures on /diagnostics (before each publication)
 CPU_REPORT_S = 0.5
 USAGE = ('usage: container [--ros-args ...] --node PACKAGE/EXECUTABLE [--ros-args ...] '
@@ -130,6 +132,7 @@ class Container:
         self.pollers = [(n.get_name(), n.poll) for n in self.nodes
                         if getattr(n, 'poll', None) is not None]
         self.diag = getattr(self.nodes[0], 'diag', None)
+        self.foreign = set()
         if self.diag is not None:
             self.diag.set_value('container', ','.join(n.get_name() for n in self.nodes))
             self.diag.set_value('in_process_topics', sum(
@@ -148,14 +151,16 @@ class Container:
         if self.driver is not None:
             ledger.run(self.driver.get_name(), self.driver.spin_step, executor)
         else:
-            ledger.run(self.nodes[0].get_name(), executor.spin_once, 0.01)
+            ledger.run(EXECUTOR, executor.spin_once, 0.01)
         for name, poll in self.pollers:
             ledger.run(name, poll)
 
     def report_cpu(self):
         """Each node's CPU so far on its /diagnostics (``container_cpu_s``: its callbacks,
         in-process deliveries included; the loop's driver also carries the executor and
-        the timers of the others), and the process's (``process_cpu_s``) on the first."""
+        the timers of the others), and on the first node's the process's
+        (``process_cpu_s``) and, without a driver, the executor's (``container_executor_cpu_s``:
+        waiting, DDS takes, timers)."""
         used = self.bus.ledger.used
         for node in self.nodes:
             diag = getattr(node, 'diag', None)
@@ -163,17 +168,22 @@ class Container:
                 diag.set_value('container_cpu_s', f'{used.get(node.get_name(), 0) * 1e-9:.4f}')
         if isinstance(self.diag, NodeDiagnostics):
             self.diag.set_value('process_cpu_s', f'{time.process_time():.4f}')
+            if EXECUTOR in used:
+                self.diag.set_value('container_executor_cpu_s', f'{used[EXECUTOR] * 1e-9:.4f}')
 
     def check_foreign(self):
-        """Report topics delivered in-process that also have a publisher outside (their
-        samples do not reach the container's readers): a WARN on the first node's
-        /diagnostics (``foreign_publishers``)."""
+        """Open the topics delivered in-process that got a publisher outside the container
+        (his_ros.composition), with a WARN on the first node's /diagnostics
+        (``foreign_publishers``, ``opened_topics``)."""
         foreign = self.bus.foreign_publishers(self.nodes[0])
+        for topic in foreign:
+            self.bus.open_topic(topic)
         if foreign and isinstance(self.diag, NodeDiagnostics):
-            self.diag.set_value('foreign_publishers', ','.join(sorted(foreign)))
-            self.diag.count('foreign_publisher_checks', warn=(
-                f'publishers outside the container on in-process topics {sorted(foreign)} '
-                f'are not heard by its nodes'))
+            self.foreign.update(foreign)
+            self.diag.set_value('foreign_publishers', ','.join(sorted(self.foreign)))
+            self.diag.count('opened_topics', n=len(foreign), warn=(
+                f'publishers outside the container on in-process topics {sorted(foreign)}: '
+                f'read through DDS from now on'))
 
     def finish(self, executor):
         for node in self.nodes:

@@ -38,7 +38,7 @@ from his_ros.composition import HisNode
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import StepAcker
 from his_ros.params import Param, declare
-from his_ros.runner import realtime_params, run
+from his_ros.runner import executor_param, realtime_params, run
 
 SPECS = (
     Param('bag_path', '', str, 'bag directory to create'),
@@ -69,6 +69,7 @@ SPECS = (
     Param('drain_timeout_s', 10.0, float, 'on stop, close after this long at most (s)',
           min=0.0, max=600.0),
     *realtime_params(),
+    executor_param(),
     diagnostics_param(),
 )
 

@@ -73,7 +73,8 @@ def test_composed_lockstep_loop_equals_the_offline_closed_loop(ros_env, tmp_path
 
 @pytest.fixture
 def composed_realtime(in_domain, tmp_path):
-    """The real-time stack (composed: stacks/closed_loop_realtime.yaml), unbounded, plus a
+    """The real-time stack with all five nodes in one process
+    (stacks/closed_loop_realtime_composed.yaml), unbounded, plus a
     reader of two of its in-process topics in this process."""
     import rclpy
     from rclpy.node import Node
@@ -82,7 +83,7 @@ def composed_realtime(in_domain, tmp_path):
     from his_ros import qos
     bag = tmp_path / 'bag'
     proc = start_node([sys.executable, '-m', 'his.cli', 'launch',
-                       str(REPO / 'stacks' / 'closed_loop_realtime.yaml'),
+                       str(REPO / 'stacks' / 'closed_loop_realtime_composed.yaml'),
                        '--set', 'plant.duration_s=0.0', '--set', f'recorder.bag_path={bag}',
                        '--set', 'plant.realtime.start=immediate'], in_domain,
                       tmp_path / 'launch.log')

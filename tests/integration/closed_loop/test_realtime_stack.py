@@ -10,8 +10,9 @@ readable; never latency figures.
   run): the plant waits for ``lockstep.min_subscribers`` on the state topic (and the
   ``lockstep.wait_topics``) as in lock-step, gives up after ``lockstep.start_timeout_s``.
 - stacks/closed_loop_realtime.yaml (config/closed_loop_realtime.yaml): plant (10-DOF,
-  actuation enabled), mem_node, valve_supervisor_node, hinf_controller_node, recorder, all
-  with ``qos: sensor``, 2 s on the wall clock.
+  actuation enabled) in one process; mem_node, valve_supervisor_node, hinf_controller_node
+  and the recorder in the control container (his_ros.container); all with ``qos: sensor``,
+  2 s on the wall clock.
 - his.hydraulics.actuator.ActuatorModel: a command older than ``timeout_s`` is counted ``stale``
   and commands zero (ideal actuator: zero force at once; eq 7.15 servo: the load pressure
   decays to zero with the servo's 68 Hz dynamics).
@@ -151,7 +152,9 @@ def test_peers_read_the_realtime_bag(rt_run):
 
 def test_realtime_closed_loop_runs_end_to_end(rt_bag):
     msgs, log = rt_bag
-    for name in ('plant', 'mem', 'supervisor', 'controller', 'recorder'):
+    # two processes: the plant, and the control container (mem, supervisor, controller,
+    # recorder: stacks/closed_loop_realtime.yaml)
+    for name in ('plant', 'control'):
         assert f'{name}: exit code 0' in log, name
     for topic in ('/his/vehicle_state', '/his/suspension_measurement', '/his/mode_energy',
                   '/his/servo_command', '/his/circuit_config'):
@@ -188,10 +191,12 @@ def test_realtime_plant_counts_overruns_and_stale_commands(rt_bag):
 def test_realtime_nodes_report_their_scheduling(rt_bag):
     """config/closed_loop_realtime.yaml asks SCHED_FIFO (sched_priority) of every node and a
     0 us PM QoS latency (cpu_dma_latency_us) of the loop nodes: each reports on /diagnostics
-    what it got, the setting or the refusal (his_ros.runner)."""
+    what it got, the setting or the refusal (his_ros.runner). The recorder asks 40 but
+    shares the control container with the loop nodes: one process runs at the highest
+    priority its nodes ask (his_ros.runner.place_process)."""
     msgs, _ = rt_bag
     for name, prio in (('plant', 50), ('mem', 50), ('supervisor', 50), ('controller', 50),
-                       ('recorder', 40)):
+                       ('recorder', 50)):
         got = _plant_values(msgs['/diagnostics'], f'/{name}').get('scheduling', '')
         assert got == f'SCHED_FIFO {prio}' or got.startswith(
             f'normal (SCHED_FIFO {prio} refused'), (name, got)

@@ -114,14 +114,39 @@ def test_topic_from_outside_is_taken_once_and_fanned_out(ctx):
     assert typed[0].sample_index == 3 and len(raw) == 1
 
 
-def test_outside_publisher_on_an_in_process_topic_is_reported(ctx):
+def test_outside_publisher_opens_the_topic_and_every_sample_arrives_once(ctx):
     bus, a, b, peer = ctx
-    a.create_publisher(VehicleState, '/t', qos.SENSOR)
-    b.create_subscription(VehicleState, '/t', lambda m: None, qos.SENSOR)
+    pub = a.create_publisher(VehicleState, '/t', qos.SENSOR)
+    got = []
+    b.create_subscription(VehicleState, '/t', lambda m: got.append(m.sample_index),
+                          qos.SENSOR)
     bus.activate()
     assert bus.foreign_publishers(a) == {}
-    peer.create_publisher(VehicleState, '/t', qos.SENSOR)
+    other = peer.create_publisher(VehicleState, '/t', qos.SENSOR)
     assert spin_until([peer, a], lambda: bus.foreign_publishers(a) == {'/t': 1})
+    bus.open_topic('/t')
+    assert not bus.readers('/t') and bus.dds_readers() == {'/t': 1}
+    assert spin_until([peer, a, b], lambda: other.get_subscription_count() == 1
+                      and pub.get_subscription_count() == 1)
+    pub.publish(state(1))                      # the container's writer ...
+    other.publish(state(2))                    # ... and the outside one, through DDS
+    assert spin_until([peer, a, b], lambda: len(got) >= 2)
+    spin_until([peer, a, b], lambda: len(got) > 2, timeout=0.5)
+    assert sorted(got) == [1, 2]
+
+
+def test_open_topics_are_read_through_dds_from_the_start(ctx):
+    bus, a, b, _ = ctx
+    pub = a.create_publisher(VehicleState, '/diagnostics', qos.SENSOR)
+    got = []
+    b.create_subscription(VehicleState, '/diagnostics', got.append, qos.SENSOR, raw=True)
+    bus.activate()
+    assert not bus.readers('/diagnostics') and bus.dds_readers() == {'/diagnostics': 1}
+    assert spin_until([a, b], lambda: pub.get_subscription_count() == 1)
+    pub.publish(state(4))
+    assert spin_until([a, b], lambda: got)
+    spin_until([a, b], lambda: len(got) > 1, timeout=0.5)
+    assert len(got) == 1
 
 
 def test_ledger_charges_nested_work_to_the_callee():
