@@ -27,21 +27,16 @@ exit code.
 """
 
 import importlib
-import signal
 import sys
 import time
 from importlib.metadata import entry_points
-
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.signals import SignalHandlerOptions
 
 from his.errors import HisError, ParameterError
 from his.launch.ros_params import check_ros_args
 from his_ros.composition import LocalBus, building
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import check_overrides
-from his_ros.runner import StopFlag, make_executor, place_process
+from his_ros.runner import serve
 
 #: s, period of the check for outside publishers on in-process topics
 FOREIGN_CHECK_S = 2.0
@@ -141,10 +136,11 @@ class Container:
         self.nodes[0].create_timer(CPU_REPORT_S, self.report_cpu)
 
     def executor_kind(self):
+        """The first node's ``executor`` parameter, else 'events'."""
         for node in self.nodes:
             if node.has_parameter('executor'):
                 return node.get_parameter('executor').value
-        return None
+        return 'events'
 
     def spin_step(self, executor):
         ledger = self.bus.ledger
@@ -186,6 +182,7 @@ class Container:
                 f'read through DDS from now on'))
 
     def finish(self, executor):
+        self.report_cpu()
         for node in self.nodes:
             finish = getattr(node, 'finish', None)
             if finish is not None:
@@ -209,34 +206,7 @@ def run_container(argv):
     except HisError as exc:
         print(f'[container] error: {exc}', file=sys.stderr)
         return 2
-    stop = StopFlag()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda s, f: stop.request(signal.Signals(s).name))
-    rclpy.init(args=head, signal_handler_options=SignalHandlerOptions.NO)
-    container, code, held = None, 0, None
-    try:
-        container = Container(segments, stop)
-        held = place_process(container.nodes)
-        executor = make_executor(container.executor_kind() or 'events')
-        for node in container.nodes:
-            executor.add_node(node)
-        while not stop and rclpy.ok():
-            container.spin_step(executor)
-        container.report_cpu()
-        container.finish(executor)
-        code = container.exit_code()
-    except HisError as exc:
-        print(f'[container] error: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 0
-    finally:
-        if container is not None:
-            container.destroy()
-        rclpy.try_shutdown()
-        if held is not None:
-            held()
-    return code
+    return serve(head, lambda stop: Container(segments, stop), lambda unit, exc: 'container')
 
 
 def main(args=None):

@@ -277,6 +277,68 @@ def place_process(nodes):
     return release
 
 
+class _Single:
+    """One node as the process's unit for :func:`serve`."""
+
+    def __init__(self, node):
+        self.nodes = [node]
+        self.node = node
+        self.spin_step = getattr(node, 'spin_step', None) or (
+            lambda ex: ex.spin_once(timeout_sec=0.05))
+
+    def executor_kind(self):
+        return _executor_kind(self.node)
+
+    def finish(self, executor):
+        finish = getattr(self.node, 'finish', None)
+        if finish is not None:
+            finish(executor)
+
+    def exit_code(self):
+        return int(getattr(self.node, 'exit_code', 0))
+
+    def destroy(self):
+        self.node.destroy_node()
+
+
+def serve(init_args, build, error_name):
+    """The life of a node process, one node or a container of them.
+
+    Installs the SIGINT/SIGTERM flag, initialises rclpy with ``init_args``, builds the unit
+    with ``build(stop)`` (``nodes``, ``executor_kind()``, ``spin_step(executor)``,
+    ``finish(executor)``, ``exit_code()``, ``destroy()``), applies the real-time placement
+    of its nodes, spins until a stop, finishes, shuts down. A HisError (invalid parameters)
+    is printed as one line ``[<error_name(unit or None, exc)>] error: ...``: exit 2.
+    """
+    stop = StopFlag()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda s, f: stop.request(signal.Signals(s).name))
+    rclpy.init(args=init_args, signal_handler_options=SignalHandlerOptions.NO)
+    unit, code, release = None, 0, None
+    try:
+        unit = build(stop)
+        release = place_process(unit.nodes)
+        executor = make_executor(unit.executor_kind())
+        for node in unit.nodes:
+            executor.add_node(node)
+        while not stop and rclpy.ok():
+            unit.spin_step(executor)
+        unit.finish(executor)
+        code = unit.exit_code()
+    except HisError as exc:
+        print(f'[{error_name(unit, exc)}] error: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    finally:
+        if unit is not None:
+            unit.destroy()
+        rclpy.try_shutdown()
+        if release is not None:
+            release()                  # drops the PM QoS request
+    return code
+
+
 def run(node_factory, args=None):
     """Run a node built by ``node_factory(stop_flag)`` until it or a signal stops it.
 
@@ -290,35 +352,14 @@ def run(node_factory, args=None):
     except HisError as exc:
         print(f'[{node_name_from_args(args)}] error: {exc}', file=sys.stderr)
         return 2
-    stop = StopFlag()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda s, f: stop.request(signal.Signals(s).name))
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    code = 0
-    release = None
-    try:
+
+    def build(stop):
         node = node_factory(stop)
-        check_overrides(node)
-        release = place_process([node])
-        executor = make_executor(_executor_kind(node))
-        executor.add_node(node)
-        step = getattr(node, 'spin_step', None) or (lambda ex: ex.spin_once(timeout_sec=0.05))
-        while not stop and rclpy.ok():
-            step(executor)
-        finish = getattr(node, 'finish', None)
-        if finish is not None:
-            finish(executor)
-        code = int(getattr(node, 'exit_code', 0))
-    except HisError as exc:
-        print(f'[{_node_name(node, exc, args)}] error: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 0
-    finally:
-        if node is not None:
+        try:
+            check_overrides(node)
+        except HisError:
             node.destroy_node()
-        rclpy.try_shutdown()
-        if release is not None:
-            release()                  # drops the PM QoS request
-    return code
+            raise
+        return _Single(node)
+    return serve(args, build, lambda unit, exc: _node_name(
+        unit.node if unit is not None else None, exc, args))

@@ -12,6 +12,7 @@
 """
 
 import signal
+import subprocess
 import sys
 import time
 
@@ -122,3 +123,21 @@ def test_outside_reader_gets_in_process_topics_and_sigint_stops_all(composed_rea
     msgs = read_bag(bag)
     assert len(msgs['/his/vehicle_state']) > 100
     assert msgs['/his/run_status'][-1].state == 3             # ABORTED: stopped by SIGINT
+
+
+@pytest.mark.parametrize('args, message', [
+    ([], 'no --node given'),
+    (['--node', 'nosuch_pkg/nosuch_exe'], "no executable 'nosuch_exe' in package"),
+    (['--node', 'his_mem_node/mem_node', '--ros-args', '-r', '__node:=m', '-p', 'nosuch:=1'],
+     "his_mem_node/mem_node: unknown parameter 'nosuch'"),
+    (['--node', 'his_plant_node/plant_node', '--ros-args', '-r', '__node:=p1',
+      '--node', 'his_plant_node/plant_node', '--ros-args', '-r', '__node:=p2'],
+     "nodes ['p1', 'p2'] each drive their own loop"),
+])
+def test_container_refuses_bad_command_lines(ros_env, args, message):
+    """Exit 2 with one line naming the problem, no traceback."""
+    from his.launch.stack import resolve_executable
+    proc = subprocess.run([str(resolve_executable('his_ros', 'container')), *args], env=ros_env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert message in proc.stderr and 'Traceback' not in proc.stderr, proc.stderr
