@@ -94,6 +94,10 @@ class RecorderNode(HisNode):
         self.diag = NodeDiagnostics(self)
         # stamps are the node clock: simulated time from 0 under use_sim_time (lock-step)
         sim_time = self.get_parameter('use_sim_time').value
+        # the node clock's time: without sim time that is the system clock, read directly
+        # (rclpy's clock.now() builds a Time object per call, 8 us at 1 kHz per topic here)
+        self._now_ns = ((lambda: self.get_clock().now().nanoseconds) if sim_time
+                        else time.time_ns)
         self.writer = BagWriter(p['bag_path'], chunk_size=p['chunk_size_bytes'],
                                 overwrite=p['overwrite'], max_chunk_age_s=p['max_chunk_age_s'],
                                 time_base='simulation' if sim_time else 'wall')
@@ -163,7 +167,7 @@ class RecorderNode(HisNode):
         gaps = topic in self.p['gap_topics']
 
         def on_message(data, topic=topic):
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            self.writer.write(topic, self._now_ns(), data)
             self.last_message = time.monotonic()
             self.diag.count('recorded')
             if acking or gaps:
