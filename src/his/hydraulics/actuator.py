@@ -124,6 +124,7 @@ class ActuatorModel:
         self.dp = 0.0              # load pressure of the last forces() call (Pa)
         self.p_held = 0.0          # pressure command held since the last forces() call (Pa)
         self.s_dot_held = None     # strut rates (4,) [m/s] held since then (None = no flow)
+        self._unit_of = None       # the pcu whose coefficients _unit holds (_unit_floats)
 
     # -- inputs ---------------------------------------------------------------------------
     def set_command(self, t_stamp, sample_index, enabled, pressure, force):
@@ -165,6 +166,19 @@ class ActuatorModel:
             return 0.0, np.zeros(4)
         return pressure, force
 
+    def _unit_floats(self):
+        """The pressure unit's A (row-major), B, C, dp_max and flow_max as Python floats,
+        read again whenever ``self.pcu`` is another object."""
+        pcu = self.pcu
+        if self._unit_of is not pcu:
+            (a00, a01), (a10, a11) = pcu.A.tolist()
+            b0, b1 = pcu.B[:, 0].tolist()
+            c0, c1 = pcu.C[0].tolist()
+            self._unit = (a00, a01, a10, a11, b0, b1, c0, c1, float(pcu.limits.dp_max),
+                          float(pcu.limits.flow_max))
+            self._unit_of = pcu
+        return self._unit
+
     def _rk4(self, x, held, sd, t0, dt):
         """One RK4 step of the servo state (2,) over [t0, t0 + dt] with the command ``held``
         (Pa) and the strut rates ``sd`` (4,) [m/s] (None = eq 7.15 alone) held.
@@ -176,18 +190,18 @@ class ActuatorModel:
         the arithmetic). tests/unit/hydraulics/test_actuator.py checks it against the
         numpy form to 1e-12.
         """
-        pcu = self.pcu
-        (a00, a01), (a10, a11) = pcu.A.tolist()
-        b0, b1 = pcu.B[:, 0].tolist()
-        c0, c1 = pcu.C[0].tolist()
-        lim, qmax = pcu.limits.dp_max, pcu.limits.flow_max
+        a00, a01, a10, a11, b0, b1, c0, c1, lim, qmax = self._unit_floats()
         u = min(max(float(held), -lim), lim)
         cap, cc = LOAD_CAPACITANCE, c0 * c0 + c1 * c1
         if sd is None:
             loads = None
         else:
-            asd = self.area * sd
-            loads = [float(self.valves.pattern(tau) @ asd) for tau in (t0, t0 + dt / 2, t0 + dt)]
+            asd = [a * v for a, v in zip(self.area.tolist(), np.asarray(sd, float).tolist())]
+            pat = self.valves.pattern_list
+            loads = []
+            for tau in (t0, t0 + dt / 2, t0 + dt):
+                s0, s1, s2, s3 = pat(tau)
+                loads.append(s0 * asd[0] + s1 * asd[1] + s2 * asd[2] + s3 * asd[3])
 
         def f(x0, x1, q_load):
             d0 = a00 * x0 + a01 * x1 + b0 * u
@@ -227,7 +241,7 @@ class ActuatorModel:
         t = float(t)
         if s_dot is not None:
             s_dot = np.asarray(s_dot, dtype=float).reshape(-1)
-            if s_dot.shape != (4,) or not np.isfinite(s_dot).all():
+            if s_dot.shape != (4,) or not all(map(math.isfinite, s_dot.tolist())):
                 self.counts['rejected'] += 1
                 s_dot = None
         if not self.flow_limited:
@@ -245,8 +259,10 @@ class ActuatorModel:
             self.x_pcu = self._rk4(self.x_pcu, self.p_held, self.s_dot_held, t - dt, dt)
         self.p_held = pressure       # zero-order hold from t on (causal: acts after t)
         self.s_dot_held = s_dot      # the strut rates at t, held over the next interval
-        self.dp = self.pcu.output(self.x_pcu)
-        return self.area * self.dp * self.valves.pattern(t)
+        self.dp = dp = self.pcu.output(self.x_pcu)
+        # area * dp * pattern(t), per corner on floats (same products in the same order)
+        return np.array([a * dp * s for a, s in zip(self.area.tolist(),
+                                                    self.valves.pattern_list(t))])
 
 
 class PressureUnitModel:

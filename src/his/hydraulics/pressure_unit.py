@@ -162,7 +162,7 @@ class PressureControlUnit:
     def saturate(self, dp_cmd):
         """Command clipped to ``+/- dp_max`` (Pa)."""
         lim = self.limits.dp_max
-        return float(np.clip(dp_cmd, -lim, lim))
+        return _clip(float(dp_cmd), lim)
 
     def derivatives(self, x, dp_cmd):
         """``x' = A x + B sat(dp_cmd)``, shape (2,)."""
@@ -208,14 +208,19 @@ class PressureControlUnit:
 
     def output(self, x):
         """Load pressure difference (Pa), clipped to the pressure limit."""
-        lim = self.limits.dp_max
-        return float(np.clip(self.C[0] @ x, -lim, lim))
+        return _clip(float(self.C[0] @ x), self.limits.dp_max)
 
     def bandwidth_hz(self):
         """-3 dB bandwidth (Hz) of the loop."""
         w = np.logspace(0, 5, 4000)
         mag = np.abs(frequency_response(self.A, self.B, self.C, self.D, w))
         return float(w[np.argmax(mag < mag[0] / np.sqrt(2))] / (2 * np.pi))
+
+
+def _clip(v, lim):
+    """``float(np.clip(v, -lim, lim))`` for a float: NaN stays NaN (a numpy call per value
+    cost more than the comparison at 1 kHz)."""
+    return -lim if v < -lim else (lim if v > lim else v)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,8 @@ cylinder's chambers meet the other circuit and the load pressure drops by the mi
 transient of :func:`switch_pressure_transient`.
 """
 
+import math
+
 import numpy as np
 
 from his.errors import ParameterError
@@ -89,18 +91,21 @@ class DirectionalValveSet:
         sign_pattern(initial)
         self.switch_time = float(switch_time)
         self.state = initial
-        self._from = sign_pattern(initial)
-        self._to = self._from
+        self._set_ends(sign_pattern(initial), sign_pattern(initial))
         self._t0 = -np.inf
         self.target = initial
+
+    def _set_ends(self, start, end):
+        """The switch's start and end patterns (4,), as arrays and as float lists."""
+        self._from, self._to = start, end
+        self._from_l, self._to_l = start.tolist(), end.tolist()
 
     def command(self, config, t):
         """Request ``config`` at time t (s); returns the number of cylinders whose sign flips."""
         new = sign_pattern(config)
         if config == self.target:
             return 0
-        self._from = self.pattern(t)
-        self._to = new
+        self._set_ends(self.pattern(t), new)
         self._t0 = float(t)
         self.target = config
         self.state = 'switching'
@@ -108,16 +113,23 @@ class DirectionalValveSet:
 
     def progress(self, t):
         """Fraction of the current switch done, 0..1."""
-        if not np.isfinite(self._t0):
+        if not math.isfinite(self._t0):
             return 1.0
-        return float(np.clip((t - self._t0) / self.switch_time, 0.0, 1.0))
+        lam = float((t - self._t0) / self.switch_time)
+        return 0.0 if lam < 0.0 else (1.0 if lam > 1.0 else lam)    # np.clip; NaN stays
 
     def pattern(self, t):
         """Effective corner sign pattern (4,) at time t: linear ramp through zero."""
+        return np.array(self.pattern_list(t))
+
+    def pattern_list(self, t):
+        """:meth:`pattern` as a list of 4 floats, ``(1 - lam) s_from + lam s_to`` per
+        corner on Python floats (the 1 kHz actuator's path)."""
         lam = self.progress(t)
         if lam >= 1.0:
             self.state = self.target
-        return (1 - lam) * self._from + lam * self._to
+        a = 1 - lam
+        return [a * f + lam * g for f, g in zip(self._from_l, self._to_l)]
 
     def is_switching(self, t):
         return self.progress(t) < 1.0

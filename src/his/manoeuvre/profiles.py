@@ -22,6 +22,9 @@ checked against :data:`MAX_STEER_RATE` (a steering robot's limit) and
   brake is released.
 """
 
+import math
+from bisect import bisect_right
+
 import numpy as np
 
 from his.errors import ParameterError
@@ -42,6 +45,48 @@ EXIT_STEER_RATE = np.deg2rad(400.0)      # rad/s, our choice for the 'step' (not
 def _check(key, value, ok, what):
     if not (np.all(np.isfinite(value)) and ok):
         raise ParameterError(f'driver {key} = {value!r} must be {what}')
+
+
+def interp_scalar(x, xp, fp):
+    """``np.interp(x, xp, fp)`` for one float ``x`` on Python lists, same arithmetic.
+
+    Transcribes numpy's ``arr_interp`` (numpy/_core/src/multiarray/compiled_base.c, numpy
+    2.x) for a scalar: the interval is the last ``j`` with ``xp[j] <= x`` (so of repeated
+    breakpoints the last one wins), ``x`` on a breakpoint or at/after the last one returns
+    ``fp[j]``, before the first ``fp[0]``, after the last ``fp[-1]``; NaN returns NaN except
+    with a single breakpoint, where numpy returns ``fp[0]``. tests/unit/manoeuvre checks it
+    against numpy bit for bit.
+
+    Parameters
+    ----------
+    x : float
+    xp : list of float, length n >= 1
+        Breakpoints, non-decreasing.
+    fp : list of float, length n
+
+    Returns
+    -------
+    float
+    """
+    n = len(xp)
+    if n == 1:               # numpy: left, right and the value are all fp[0] (NaN too)
+        return fp[0]
+    if x != x:
+        return x
+    if x > xp[-1]:
+        return fp[-1]
+    if x < xp[0]:
+        return fp[0]
+    j = bisect_right(xp, x) - 1
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    r = slope * (x - xp[j]) + fp[j]
+    if math.isnan(r):        # numpy: if NaN one way, try from the right end
+        r = slope * (x - xp[j + 1]) + fp[j + 1]
+        if math.isnan(r) and fp[j] == fp[j + 1]:
+            r = fp[j]
+    return r
 
 
 class Ramps:
@@ -73,8 +118,16 @@ class Ramps:
             times += [t0, t1]
             values += [values[-1], float(target)]
         self.times, self.values = np.array(times), np.array(values)
+        self._xp, self._fp = self.times.tolist(), self.values.tolist()
 
     def __call__(self, t):
+        """The signal at ``t`` (s): ``float(np.interp(t, times, values))``.
+
+        A scalar takes :func:`interp_scalar` (the same formula on Python floats, about 10x
+        cheaper at 1 kHz); anything else goes to :func:`numpy.interp`.
+        """
+        if isinstance(t, (float, int)):
+            return interp_scalar(float(t), self._xp, self._fp)
         return float(np.interp(t, self.times, self.values))
 
     @property

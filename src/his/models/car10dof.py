@@ -340,6 +340,11 @@ class Car10DOF:
         right = f[..., 1] + f[..., 3]
         return 1.0 - np.abs(left - right) / self._fz0_total
 
+    def rcf_scalar(self, fz_raw):
+        """:meth:`rcf` of one sample's loads ``fz_raw`` (4 floats, a list), the same
+        arithmetic on Python floats (the 1 kHz plant's path)."""
+        return 1.0 - abs((fz_raw[0] + fz_raw[2]) - (fz_raw[1] + fz_raw[3])) / self._fz0_total
+
     def energy(self, x, z_g=None):
         """Mechanical energy relative to the static equilibrium (J), vectorised over x.
 

@@ -13,6 +13,11 @@ Entry points (all arrays C-contiguous float64)::
     deriv(p, x[24], u[14], dx[24], aux[30])
     run(p, x0[24], n, h, U[(2n+1), 14], X[(n+1), 24], AUX[(n+1), 30])   # RK4, n steps
     eval_many(p, n, X[n, 24], U[n, 14], DX[n, 24], AUX[n, 30])
+    step(p, x[24], h, u1[14], u2[14], u4[14], xn[24], us[14], dx[24], aux[30])  # 1 RK4 step
+
+``step`` is one RK4 step with the inputs u1 at t, u2 at t + h/2 (stages 2 and 3) and u4
+at t + h; when ``us`` is not NULL and ``xn`` is finite it also writes the derivative and
+aux at ``(xn, us)`` (the new sample). It returns 1 if ``xn`` is not finite, else 0.
 
 with ``u = [delta_sw, ax_demand, z_g(4), z_g_dot(4), f_act(4)]`` and
 ``aux = [fz_raw(4), fz(4), fx(4), fy(4), mz(4), alpha(4), kappa(4), ax, ay]``. ``U`` holds
@@ -215,6 +220,24 @@ int run(const double *p, const double *x0, long n, double h, const double *U, do
     deriv(p, X + 24 * n, U + 14 * (2 * n), k1, AUX + 30 * n);
     return 0;
 }
+int step(const double *p, const double *x, double h, const double *u1, const double *u2,
+         const double *u4, double *xn, const double *us, double *dx, double *aux) {
+    double k1[24], k2[24], k3[24], k4[24], xs[24];
+    int i, bad = 0;
+    deriv(p, x, u1, k1, 0);
+    for (i = 0; i < 24; i++) xs[i] = x[i] + 0.5 * h * k1[i];
+    deriv(p, xs, u2, k2, 0);
+    for (i = 0; i < 24; i++) xs[i] = x[i] + 0.5 * h * k2[i];
+    deriv(p, xs, u2, k3, 0);
+    for (i = 0; i < 24; i++) xs[i] = x[i] + h * k3[i];
+    deriv(p, xs, u4, k4, 0);
+    for (i = 0; i < 24; i++) {
+        xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        if (!isfinite(xn[i])) bad = 1;
+    }
+    if (us && !bad) deriv(p, xn, us, dx, aux);
+    return bad;
+}
 void eval_many(const double *p, long n, const double *X, const double *U, double *DX,
                double *AUX) {
     long k;
@@ -274,6 +297,8 @@ def _declare(lib):
     lib.run.restype = ctypes.c_int
     lib.eval_many.argtypes = [dp, ctypes.c_long, dp, dp, dp, dp]
     lib.eval_many.restype = None
+    lib.step.argtypes = [dp, dp, ctypes.c_double, dp, dp, dp, dp, dp, dp, dp]
+    lib.step.restype = ctypes.c_int
 
 
 __all__ = ['load_kernel', 'pack_params', 'ptr']   # ptr: his.ckernel.ptr

@@ -60,7 +60,13 @@ def _track_mask(wheel_y, track):
 
 
 class FlatRoad:
-    """Level road: z_g = 0."""
+    """Level road: z_g = 0.
+
+    ``time_invariant = True``: the value does not depend on t, so a simulation may
+    evaluate it once (:mod:`his.sim.car10dof_sim`).
+    """
+
+    time_invariant = True
 
     def __init__(self, n_wheels):
         self.n_wheels = n_wheels

@@ -5,10 +5,17 @@ Inputs, per RK4 stage (t, t + h/2, t + h):
 - road: a *position road* (has ``height(s)``: s (4,) = distance travelled by each wheel's
   contact point since t = 0 (m), returning ``(z (4,), dz_ds (4,))``; the elevation rate is
   ``dz_ds * ds/dt`` with ``ds/dt = v_x - r y_i``) or a *time road* ``road(t) -> (z, z_dot)``;
+  a time road with ``time_invariant = True`` (:class:`his.road.FlatRoad`) is evaluated once;
 - driver: ``driver(t) -> (delta_sw [rad], ax_demand [m/s^2])``; None = straight ahead at
   zero demand;
 - actuator: ``actuator(t, x) -> f_act (4,)`` [N], held over each step; or the ``f_act``
   argument of :meth:`Car10DOFSim.step`.
+
+With the compiled kernel a time road is stepped by one C call per step (``step`` of
+:mod:`his.models.car10dof_kernel`: the four stages and, when the new time equals t + h,
+the new sample's derivative), with the inputs evaluated once per distinct time (t,
+t + h/2, t + h); a position road needs the stage states, so it fills and evaluates each
+stage from Python. Both give the same numbers (tests/unit/sim/test_car10dof_sim.py).
 
 Inputs that make no physical sense raise :class:`his.errors.ParameterError` naming the
 input, the time and the value: a negative or non-finite speed, a non-finite road or driver
@@ -26,17 +33,19 @@ from his.models import car10dof_kernel as kernel
 from his.models.car10dof import Q7, Q7_DOT, CarInputs, S
 
 _ZERO4 = np.zeros(4)
-_VOID_DERIV = {}
+_VOID_FNS = {}
 
 
-def _void_deriv(lib):
-    """The kernel's deriv with void* arguments: integer addresses pass fastest."""
-    if id(lib) not in _VOID_DERIV:
-        fn = ctypes.CDLL(lib._name).deriv
-        fn.argtypes = [ctypes.c_void_p] * 5
-        fn.restype = None
-        _VOID_DERIV[id(lib)] = fn
-    return _VOID_DERIV[id(lib)]
+def _void_fns(lib):
+    """The kernel's ``deriv`` and ``step`` with void* arguments: integer addresses pass
+    fastest through ctypes."""
+    if id(lib) not in _VOID_FNS:
+        dll, vp = ctypes.CDLL(lib._name), ctypes.c_void_p
+        deriv, step = dll.deriv, dll.step
+        deriv.argtypes, deriv.restype = [vp] * 5, None
+        step.argtypes, step.restype = [vp, vp, ctypes.c_double] + [vp] * 7, ctypes.c_int
+        _VOID_FNS[id(lib)] = deriv, step
+    return _VOID_FNS[id(lib)]
 
 
 @dataclass(frozen=True)
@@ -85,6 +94,14 @@ class Car10DOFSample:
     rcf: float
     f_act: np.ndarray
 
+    @classmethod
+    def _of(cls, **fields):
+        """A sample from all its fields, without the frozen ``__init__``'s per-field
+        ``object.__setattr__`` (10 us at 1 kHz); the simulation's stepping path only."""
+        s = object.__new__(cls)
+        s.__dict__.update(fields)
+        return s
+
 
 class Car10DOFSim:
     """The 10-DOF car on a road with a driver, stepped with RK4 at a fixed rate.
@@ -123,15 +140,28 @@ class Car10DOFSim:
                                  f'got shape {np.shape(x0)}')
         self.index = 0
         self._f_act = _ZERO4
+        self._road_const = None
+        if not self.position_road and getattr(road, 'time_invariant', False):
+            self._road_const = self._road(0.0, self.x)     # validated once, held
+        # fused: one C call per step (time road); else a C call per stage (position road)
+        self.fused = car.kernel is not None and not self.position_road
         if car.kernel is not None:   # fixed buffers: their addresses go straight to C
-            self._c_deriv = _void_deriv(car.kernel)
+            self._c_deriv, self._c_step = _void_fns(car.kernel)
             self._p_addr = car._p.ctypes.data
             self._xb, self._xs = np.zeros(car.n_states), np.zeros(car.n_states)
             self._k = np.zeros((4, car.n_states))
-            self._u = np.zeros((4, kernel.N_U))
+            # rows: the inputs of RK4 stages 1-4; row 4 the new sample's when its time
+            # differs from t + h
+            self._u = np.zeros((5, kernel.N_U))
+            if self._road_const is not None:
+                self._u[:, 2:6], self._u[:, 6:10] = self._road_const
             self._xb_addr, self._xs_addr = self._xb.ctypes.data, self._xs.ctypes.data
+            # the fused step's output: [x_new (24), x_dot (24), aux (30)] of the new sample
+            self._out = np.zeros(2 * car.n_states + kernel.N_AUX)
+            self._out_addr = [self._out.ctypes.data + 8 * k
+                              for k in (0, car.n_states, 2 * car.n_states)]
             self._k_addr = [self._k[i].ctypes.data for i in range(4)]
-            self._u_addr = [self._u[i].ctypes.data for i in range(4)]
+            self._u_addr = [self._u[i].ctypes.data for i in range(5)]
         self._inputs(0.0, self.x)    # validates road and driver at t = 0
 
     @property
@@ -152,6 +182,8 @@ class Car10DOFSim:
         return d, a
 
     def _road(self, t, x):
+        if self._road_const is not None:
+            return self._road_const[0].copy(), self._road_const[1].copy()
         if self.position_road:
             z, dz = self.road.height(x[S])
             z = np.asarray(z, dtype=float)
@@ -171,6 +203,13 @@ class Car10DOFSim:
         u[0], u[1] = self._driver(t)
         u[2:6], u[6:10] = self._road(t, x)
         u[10:14] = self._f_act
+
+    def _fill_time(self, t, u):
+        """Write the driver and time-road inputs at t into the row u (14,) (f_act apart);
+        a time-invariant road's columns were written once."""
+        u[0], u[1] = self._driver(t)
+        if self._road_const is None:
+            u[2:6], u[6:10] = self._road(t, None)
 
     def _inputs(self, t, x):
         d, a = self._driver(t)
@@ -215,9 +254,63 @@ class Car10DOFSim:
             raise ParameterError(f'f_act must be 4 finite forces (N), got {f_act!r}')
         self._f_act = fa
 
+    def _step_fused(self, with_sample):
+        """One RK4 step in one C call (time road); the new sample too when asked for.
+
+        Returns the new sample (``with_sample``) or None.
+        """
+        h, t, n = self.dt, self.t, self.car.n_states
+        th, t1 = t + 0.5 * h, t + h
+        u = self._u
+        u[:4, 10:14] = self._f_act
+        self._fill_time(t, u[0])
+        self._fill_time(th, u[1])
+        u[2, :10] = u[1, :10]            # stage 3 at t + h/2 too (the C step reads row 1)
+        self._fill_time(t1, u[3])
+        t_new = (self.index + 1) * h     # self.t after the step
+        same = with_sample and t_new == t1           # the sample's inputs are row 3
+        ad, ob = self._u_addr, self._out_addr
+        self._xb[:] = self.x
+        bad = self._c_step(self._p_addr, self._xb_addr, h, ad[0], ad[1], ad[3], ob[0],
+                           ad[3] if same else None, ob[1] if same else None,
+                           ob[2] if same else None)
+        out = self._out.copy()           # [x (24), x_dot (24), aux (30)], this sample's own
+        xn = out[:n]
+        if bad or xn[3] < -1e-6:
+            _check_state(xn, t1)
+        self.x = xn.copy()
+        self.index += 1
+        if not with_sample:
+            return None
+        row = u[3]
+        if not same:                     # t + h rounds differently from (k + 1) h
+            row = u[4]
+            row[10:14] = self._f_act
+            self._fill_time(t_new, row)
+            self._c_deriv(self._p_addr, ob[0], ad[4], ob[1], ob[2])
+            out[n:] = self._out[n:]
+        return self._kernel_sample(out, row, self.index, t_new)
+
+    def _kernel_sample(self, out, row, index, t):
+        """The sample of the kernel's ``out = [x (24), x_dot (24), aux (30)]`` (owned by
+        the sample: its arrays are views of it) and the inputs row (14,)."""
+        n = self.car.n_states
+        x, aux = out[:n], out[2 * n:]
+        rl = row[0:2].tolist()
+        fr = aux[0:4].tolist()
+        ax, ay = aux[28:30].tolist()
+        return Car10DOFSample._of(
+            index=index, t=t, x=x, x_dot=out[n:2 * n], q7=x[Q7], q7_dot=x[Q7_DOT],
+            z_g=row[2:6].copy(), z_g_dot=row[6:10].copy(), delta_sw=rl[0], ax_demand=rl[1],
+            fz=aux[4:8], lift_off=np.array([v <= 0.0 for v in fr]), ax=ax, ay=ay,
+            rcf=self.car.rcf_scalar(fr), f_act=self._f_act)
+
     def advance(self, f_act=None):
         """Advance one RK4 step without building a sample (fast path)."""
         self._set_f_act(f_act)
+        if self.fused:
+            self._step_fused(False)
+            return
         h, t = self.dt, self.t
         th = t + 0.5 * h
         if self.car.kernel is not None:
@@ -254,6 +347,9 @@ class Car10DOFSim:
         f_act : array_like, shape (4,), optional
             Actuator forces (N) held over this step; default: the actuator callable, or 0.
         """
+        if self.fused:
+            self._set_f_act(f_act)
+            return self._step_fused(True)
         self.advance(f_act)
         return self.sample()
 
