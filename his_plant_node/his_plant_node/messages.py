@@ -23,7 +23,7 @@ def state_filler(plant):
         msg.z_g = np.asarray(s.z_g, dtype=float)
         msg.z_g_dot = np.asarray(s.z_g_dot, dtype=float)
         msg.has_planar = True
-        msg.v_x, msg.v_y, msg.yaw_rate = float(s.x[3]), float(s.x[4]), float(s.x[5])
+        msg.v_x, msg.v_y, msg.yaw_rate = s.x[3:6].tolist()
         msg.a_x, msg.a_y = float(s.ax), float(s.ay)
         msg.steer_angle = float(s.delta_sw / steering_ratio)
         msg.tyre_normal_load = np.asarray(s.fz, dtype=float)

@@ -68,6 +68,12 @@ def _leaves(cls, path=()):
     return out
 
 
+def _seq(values):
+    """A fixed-array field as a list for ``Struct.pack``: a numpy array through ``tolist``
+    (unpacking it element by element builds a numpy scalar per element, 2-3x slower)."""
+    return values.tolist() if type(values) is np.ndarray else values
+
+
 class Codec:
     """Pack / unpack one message type (module docstring).
 
@@ -139,7 +145,7 @@ class Codec:
                 lines_len.append(f'    o += {off}')
                 lines_len.append(f'    o += -o % {min(size, 8)}')
                 off = size * count
-            args.append(f'*{ref}' if kind == 'array' else ref)
+            args.append(f'*_seq({ref})' if kind == 'array' else ref)
         n = len(strs)
         src = ['def pack(rec):']
         src += [f'    s{i} = {ref}.encode()' for i, ref in enumerate(strs)]
@@ -150,7 +156,7 @@ class Codec:
                 '    n = len(data) - 4']
         src += lines_len
         src.append('    return (' + ''.join(f'm{i} - 1, ' for i in range(n)) + ')')
-        ns = {'_structs': self._structs, '_struct': self._struct, '_CDR': CDR_LE,
+        ns = {'_structs': self._structs, '_struct': self._struct, '_CDR': CDR_LE, '_seq': _seq,
               '_u32': struct.Struct('<I').unpack_from}
         exec('\n'.join(src), ns)       # noqa: S102 - code built from the message definition
         return ns['pack'], ns['string_lengths']

@@ -43,6 +43,7 @@ import numpy as np
 from his.errors import ParameterError
 from his.hydraulics.cylinders import CylinderSet
 from his.hydraulics.pressure_unit import LOAD_CAPACITANCE, PressureControlUnit
+from his.hydraulics.servo_kernel import load_servo
 from his.hydraulics.valves import DirectionalValveSet
 from his.ranges import FORCE_N, PRESSURE_PA
 
@@ -125,6 +126,10 @@ class ActuatorModel:
         self.p_held = 0.0          # pressure command held since the last forces() call (Pa)
         self.s_dot_held = None     # strut rates (4,) [m/s] held since then (None = no flow)
         self._unit_of = None       # the pcu whose coefficients _unit holds (_unit_floats)
+        self._servo = load_servo() if self.modelled else None
+        self.use_c = True          # False: the Python-float servo step (the reference)
+        self._servo_out = np.zeros(2)
+        self._servo_out_addr = self._servo_out.ctypes.data
 
     # -- inputs ---------------------------------------------------------------------------
     def set_command(self, t_stamp, sample_index, enabled, pressure, force):
@@ -135,7 +140,9 @@ class ActuatorModel:
         # the bounds compared on floats (NaN compares False): a numpy call per bound cost
         # more than the check at 1 kHz
         (f_lo, f_hi), (p_lo, p_hi) = FORCE_N, PRESSURE_PA
-        if force.shape != (4,) or not all(f_lo <= v <= f_hi for v in force.tolist()) \
+        fl = force.tolist()
+        if len(fl) != 4 or not (f_lo <= fl[0] <= f_hi and f_lo <= fl[1] <= f_hi
+                                and f_lo <= fl[2] <= f_hi and f_lo <= fl[3] <= f_hi) \
                 or not p_lo <= float(pressure) <= p_hi or not math.isfinite(t_stamp):
             self.counts['rejected'] += 1
             return False
@@ -176,6 +183,9 @@ class ActuatorModel:
             c0, c1 = pcu.C[0].tolist()
             self._unit = (a00, a01, a10, a11, b0, b1, c0, c1, float(pcu.limits.dp_max),
                           float(pcu.limits.flow_max))
+            # the C step's coefficients (his.hydraulics.servo_kernel): + C_h, c0^2 + c1^2
+            self._unit_c = np.array(self._unit + (LOAD_CAPACITANCE, c0 * c0 + c1 * c1))
+            self._unit_c_addr = self._unit_c.ctypes.data
             self._unit_of = pcu
         return self._unit
 
@@ -188,7 +198,8 @@ class ActuatorModel:
         with ``q_load = (a s_dot) . pattern(tau)``, written out on Python floats for the
         two-state unit (the plant calls it at 1 kHz; a numpy call per stage cost more than
         the arithmetic). tests/unit/hydraulics/test_actuator.py checks it against the
-        numpy form to 1e-12.
+        numpy form to 1e-12. With the compiled kernel the four stages run in C
+        (:mod:`his.hydraulics.servo_kernel`, the same operations: bit for bit equal).
         """
         a00, a01, a10, a11, b0, b1, c0, c1, lim, qmax = self._unit_floats()
         u = min(max(float(held), -lim), lim)
@@ -196,12 +207,16 @@ class ActuatorModel:
         if sd is None:
             loads = None
         else:
-            asd = [a * v for a, v in zip(self.area.tolist(), np.asarray(sd, float).tolist())]
-            pat = self.valves.pattern_list
+            (a0, a1, a2, a3), (v0, v1, v2, v3) = self.area.tolist(), np.asarray(sd, float).tolist()
+            a0, a1, a2, a3 = a0 * v0, a1 * v1, a2 * v2, a3 * v3      # area * s_dot
+            valves = self.valves
             loads = []
             for tau in (t0, t0 + dt / 2, t0 + dt):
-                s0, s1, s2, s3 = pat(tau)
-                loads.append(s0 * asd[0] + s1 * asd[1] + s2 * asd[2] + s3 * asd[3])
+                s0, s1, s2, s3 = valves.pattern_list(tau)
+                loads.append(s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3)
+                if valves.progress(t0) >= 1.0:     # settled at t0: the same pattern later
+                    loads *= 3
+                    break
 
         def f(x0, x1, q_load):
             d0 = a00 * x0 + a01 * x1 + b0 * u
@@ -220,6 +235,12 @@ class ActuatorModel:
             return d0, d1
         q0, qh, q1 = (None, None, None) if loads is None else loads
         x0, x1 = float(x[0]), float(x[1])
+        if self._servo is not None and self.use_c:
+            out = self._servo_out
+            self._servo(self._unit_c_addr, x0, x1, u, loads is not None,
+                        0.0 if q0 is None else q0, 0.0 if qh is None else qh,
+                        0.0 if q1 is None else q1, dt, self._servo_out_addr)
+            return out.copy()
         k1 = f(x0, x1, q0)
         k2 = f(x0 + dt / 2 * k1[0], x1 + dt / 2 * k1[1], qh)
         k3 = f(x0 + dt / 2 * k2[0], x1 + dt / 2 * k2[1], qh)
@@ -262,7 +283,7 @@ class ActuatorModel:
         self.dp = dp = self.pcu.output(self.x_pcu)
         # area * dp * pattern(t), per corner on floats (same products in the same order)
         return np.array([a * dp * s for a, s in zip(self.area.tolist(),
-                                                    self.valves.pattern_list(t))])
+                                                    self.valves.pattern_list(t), strict=True)])
 
 
 class PressureUnitModel:

@@ -129,7 +129,7 @@ class DirectionalValveSet:
         if lam >= 1.0:
             self.state = self.target
         a = 1 - lam
-        return [a * f + lam * g for f, g in zip(self._from_l, self._to_l)]
+        return [a * f + lam * g for f, g in zip(self._from_l, self._to_l, strict=True)]
 
     def is_switching(self, t):
         return self.progress(t) < 1.0

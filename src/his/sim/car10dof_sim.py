@@ -150,8 +150,9 @@ class Car10DOFSim:
             self._p_addr = car._p.ctypes.data
             self._xb, self._xs = np.zeros(car.n_states), np.zeros(car.n_states)
             self._k = np.zeros((4, car.n_states))
-            # rows: the inputs of RK4 stages 1-4; row 4 the new sample's when its time
-            # differs from t + h
+            # rows: the inputs of RK4 stages 1-4 (the fused step fills row 1 for stages 2
+            # and 3, row 2 stays unused); row 4 the new sample's when its time differs
+            # from t + h
             self._u = np.zeros((5, kernel.N_U))
             if self._road_const is not None:
                 self._u[:, 2:6], self._u[:, 6:10] = self._road_const
@@ -250,7 +251,7 @@ class Car10DOFSim:
             self._f_act = _ZERO4
             return
         fa = np.asarray(f_act, dtype=float)
-        if fa.shape != (4,) or not np.isfinite(fa).all():
+        if fa.shape != (4,) or not all(map(math.isfinite, fa.tolist())):
             raise ParameterError(f'f_act must be 4 finite forces (N), got {f_act!r}')
         self._f_act = fa
 
@@ -264,8 +265,7 @@ class Car10DOFSim:
         u = self._u
         u[:4, 10:14] = self._f_act
         self._fill_time(t, u[0])
-        self._fill_time(th, u[1])
-        u[2, :10] = u[1, :10]            # stage 3 at t + h/2 too (the C step reads row 1)
+        self._fill_time(th, u[1])        # stages 2 and 3 (the C step reads row 1 twice)
         self._fill_time(t1, u[3])
         t_new = (self.index + 1) * h     # self.t after the step
         same = with_sample and t_new == t1           # the sample's inputs are row 3
@@ -274,11 +274,10 @@ class Car10DOFSim:
         bad = self._c_step(self._p_addr, self._xb_addr, h, ad[0], ad[1], ad[3], ob[0],
                            ad[3] if same else None, ob[1] if same else None,
                            ob[2] if same else None)
-        out = self._out.copy()           # [x (24), x_dot (24), aux (30)], this sample's own
-        xn = out[:n]
+        xn = self._out[:n].copy()
         if bad or xn[3] < -1e-6:
             _check_state(xn, t1)
-        self.x = xn.copy()
+        self.x = xn
         self.index += 1
         if not with_sample:
             return None
@@ -288,21 +287,19 @@ class Car10DOFSim:
             row[10:14] = self._f_act
             self._fill_time(t_new, row)
             self._c_deriv(self._p_addr, ob[0], ad[4], ob[1], ob[2])
-            out[n:] = self._out[n:]
-        return self._kernel_sample(out, row, self.index, t_new)
+        return self._kernel_sample(self._out.copy(), row.copy(), self.index, t_new)
 
     def _kernel_sample(self, out, row, index, t):
-        """The sample of the kernel's ``out = [x (24), x_dot (24), aux (30)]`` (owned by
-        the sample: its arrays are views of it) and the inputs row (14,)."""
+        """The sample of the kernel's ``out = [x (24), x_dot (24), aux (30)]`` and the
+        inputs ``row`` (14,), both owned by the sample (its arrays are views of them)."""
         n = self.car.n_states
         x, aux = out[:n], out[2 * n:]
-        rl = row[0:2].tolist()
-        fr = aux[0:4].tolist()
-        ax, ay = aux[28:30].tolist()
+        al = aux.tolist()
+        fr = al[0:4]
         return Car10DOFSample._of(
             index=index, t=t, x=x, x_dot=out[n:2 * n], q7=x[Q7], q7_dot=x[Q7_DOT],
-            z_g=row[2:6].copy(), z_g_dot=row[6:10].copy(), delta_sw=rl[0], ax_demand=rl[1],
-            fz=aux[4:8], lift_off=np.array([v <= 0.0 for v in fr]), ax=ax, ay=ay,
+            z_g=row[2:6], z_g_dot=row[6:10], delta_sw=row[0].item(), ax_demand=row[1].item(),
+            fz=aux[4:8], lift_off=np.array([v <= 0.0 for v in fr]), ax=al[28], ay=al[29],
             rcf=self.car.rcf_scalar(fr), f_act=self._f_act)
 
     def advance(self, f_act=None):

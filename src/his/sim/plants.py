@@ -23,7 +23,7 @@ from his.errors import ParameterError
 from his.hydraulics.actuator import strut_rates
 from his.mem import MotionModeEnergy
 from his.models import build_model
-from his.models.car10dof import Car10DOF
+from his.models.car10dof import Q7_DOT, Car10DOF
 from his.models.linear import LinearVehicleModel
 from his.params import load_vehicle
 from his.params.spec import group
@@ -113,7 +113,7 @@ class Car10Plant:
     def strut_rates(self):
         """Strut deflection rates ``s_dot = L^T q_body_dot - z_u_dot`` (4,) [m/s] of the
         current state (FL, FR, RL, RR), what the servo's load flow is made of."""
-        return strut_rates(self.linear.L, self.car.body_wheel_state(self.sim.x)[1])
+        return strut_rates(self.linear.L, self.sim.x[Q7_DOT])   # body_wheel_state's q7_dot
 
     def circuit_pressures(self):
         """Passive HIS circuit gauge pressures (2,) [Pa], or None without a passive HIS."""
@@ -251,7 +251,9 @@ def circuit_gauge_pressures(plant, actuator=None):
     base = getattr(plant, 'circuit_pressures', lambda: None)()
     if base is None and actuator is None:
         return None
-    p = np.zeros(2) if base is None else np.asarray(base, float)
-    if actuator is not None:
-        p = p + np.array([actuator.dp / 2, -actuator.dp / 2])
-    return p
+    if actuator is None:
+        return np.asarray(base, float)
+    half = actuator.dp / 2
+    if base is None:                        # 0 + dp/2: the servo's part alone
+        return np.array([half, -half])
+    return np.asarray(base, float) + np.array([half, -half])

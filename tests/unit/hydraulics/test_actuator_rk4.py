@@ -50,3 +50,44 @@ def test_float_rk4_equals_the_numpy_form(flow):
         x = want
     if flow == 0.5:      # the fast strut rates drove the valve into its rated flow
         assert clipped > 0
+
+
+@pytest.mark.parametrize('flow', (None, 0.02, 0.5))
+def test_compiled_servo_step_equals_the_float_step_bit_for_bit(flow):
+    """his.hydraulics.servo_kernel transcribes the Python-float step: equal bit for bit,
+    through switches, the rated flow (0.5 m/s strut rates) and the relief valve (9 MPa
+    commands against dp_max = 6 MPa)."""
+    act = ActuatorModel('active_his', 'model', timeout_s=0.05)
+    if act._servo is None:
+        pytest.skip('no C compiler (or HIS_NO_C_KERNEL): the float step is the only one')
+    rng = np.random.default_rng(11)
+    x = np.array([0.0, 0.0])
+    configs = (1, 2, 3, 4, 0)
+    for k in range(600):
+        t = k * 1e-3
+        if k % 100 == 0:
+            act.set_config(configs[(k // 100) % 5], t)
+        held = float(rng.uniform(-9e6, 9e6))
+        sd = None if flow is None else rng.normal(size=4) * flow
+        act.use_c = False
+        want = act._rk4(x, held, sd, t, 1e-3)
+        act.use_c = True
+        got = act._rk4(x, held, sd, t, 1e-3)
+        np.testing.assert_array_equal(got, want)
+        x = got
+    assert abs(act.pcu.output(x)) > 0
+
+
+def test_settled_valves_give_one_load_for_the_three_stages():
+    """Settled valves: the stage loads are the pattern at t0 (a switch that ends inside
+    the step still evaluates each stage), against the numpy form."""
+    act = ActuatorModel('active_his', 'model', timeout_s=0.05, switch_time_s=0.04)
+    act.set_config(3, 0.0)                   # roll, switching over [0, 40 ms]
+    sd = np.array([0.3, -0.2, 0.1, 0.05])
+    x = np.array([0.0, 0.0])
+    for t in (0.0395, 0.0399, 0.04, 0.05):   # across the end of the switch
+        want = numpy_step(act, x, 2e6, sd, t, 1e-3)
+        for use_c in (False, True):
+            act.use_c = use_c
+            np.testing.assert_allclose(act._rk4(x, 2e6, sd, t, 1e-3), want, rtol=1e-12,
+                                       atol=1e-9)

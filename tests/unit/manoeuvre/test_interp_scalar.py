@@ -57,4 +57,4 @@ def test_ramps_scalar_and_array_calls_agree():
             got = d(float(ti))
             ref = (float(np.interp(ti, d.steer.times, d.steer.values)),
                    float(np.interp(ti, d.ax.times, d.ax.values)) if hasattr(d, 'ax') else 0.0)
-            assert all(_same(a, b) for a, b in zip(got, ref))
+            assert all(_same(a, b) for a, b in zip(got, ref, strict=True))

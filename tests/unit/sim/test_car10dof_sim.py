@@ -59,7 +59,7 @@ def _run(car, road, driver, n, dt, fused=True, mix_advance=False):
 
 
 def _assert_same(a, b, rtol=0.0, atol=0.0):
-    for sa, sb in zip(a, b):
+    for sa, sb in zip(a, b, strict=True):
         for f in FIELDS:
             np.testing.assert_allclose(getattr(sa, f), getattr(sb, f), rtol=rtol, atol=atol,
                                        err_msg=f)
@@ -101,7 +101,7 @@ def test_fused_step_agrees_with_numpy_reference(vehicle):
         pytest.skip('no C compiler')
     _, a = _run(c, FlatRoad(4), BrakeSteerDriver(brake_s=0.2, steer_lead_s=0.1), 300, 1e-3)
     _, b = _run(ref, FlatRoad(4), BrakeSteerDriver(brake_s=0.2, steer_lead_s=0.1), 300, 1e-3)
-    for sa, sb in zip(a, b):
+    for sa, sb in zip(a, b, strict=True):
         np.testing.assert_allclose(sa.x, sb.x, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(sa.x_dot, sb.x_dot, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(sa.fz, sb.fz, rtol=1e-10, atol=1e-8)
