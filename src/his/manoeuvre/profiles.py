@@ -155,6 +155,8 @@ class FishhookDriver:
         +1 steers left first.
     """
 
+    pure = True      # a function of t alone (his.sim.car10dof_sim)
+
     def __init__(self, amplitude, rate=NHTSA_RATE, dwell=NHTSA_DWELL_S, hold=NHTSA_HOLD_S,
                  t_start=0.5, direction=1):
         _check('amplitude_rad', amplitude, 0 < amplitude <= MAX_STEER_ANGLE,
@@ -200,6 +202,8 @@ class SineSteerDriver:
     ramp_cycles : float
         Envelope rise (periods), in [0, cycles].
     """
+
+    pure = True      # a function of t alone (his.sim.car10dof_sim)
 
     def __init__(self, amplitude, frequency, t_start=0.5, cycles=4.0, ramp_cycles=0.5):
         _check('amplitude_rad', amplitude, 0 < amplitude <= MAX_STEER_ANGLE,
@@ -289,6 +293,8 @@ class BrakeSteerDriver:
     steer_rate : float
         Steering rate of the step (rad/s), in (0, MAX_STEER_RATE].
     """
+
+    pure = True      # a function of t alone (his.sim.car10dof_sim)
 
     def __init__(self, decel=0.4 * GRAVITY, brake_s=4.0, steer=EXIT_STEER,
                  steer_lead_s=2.0, t_brake=0.0, jerk=40.0, steer_rate=EXIT_STEER_RATE):

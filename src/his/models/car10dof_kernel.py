@@ -18,6 +18,9 @@ Entry points (all arrays C-contiguous float64)::
 ``step`` is one RK4 step with the inputs u1 at t, u2 at t + h/2 (stages 2 and 3) and u4
 at t + h; when ``us`` is not NULL and ``xn`` is finite it also writes the derivative and
 aux at ``(xn, us)`` (the new sample). It returns 1 if ``xn`` is not finite, else 0.
+``step_plan(plan, with_sample)`` is ``step`` with its fixed buffers in one array of
+addresses ``plan = [p, x, &h, u1, u2, u4, xn, dx, aux]`` and ``us = u4`` when
+``with_sample`` (one ctypes argument instead of ten).
 
 with ``u = [delta_sw, ax_demand, z_g(4), z_g_dot(4), f_act(4)]`` and
 ``aux = [fz_raw(4), fz(4), fx(4), fy(4), mz(4), alpha(4), kappa(4), ax, ay]``. ``U`` holds
@@ -220,8 +223,11 @@ int run(const double *p, const double *x0, long n, double h, const double *U, do
     deriv(p, X + 24 * n, U + 14 * (2 * n), k1, AUX + 30 * n);
     return 0;
 }
-int step(const double *p, const double *x, double h, const double *u1, const double *u2,
-         const double *u4, double *xn, const double *us, double *dx, double *aux) {
+/* static: a call from step_plan must not bind (through the PLT) to another library's
+   exported "step" */
+static int rk4_step(const double *p, const double *x, double h, const double *u1,
+                    const double *u2, const double *u4, double *xn, const double *us,
+                    double *dx, double *aux) {
     double k1[24], k2[24], k3[24], k4[24], xs[24];
     int i, bad = 0;
     deriv(p, x, u1, k1, 0);
@@ -237,6 +243,17 @@ int step(const double *p, const double *x, double h, const double *u1, const dou
     }
     if (us && !bad) deriv(p, xn, us, dx, aux);
     return bad;
+}
+int step(const double *p, const double *x, double h, const double *u1, const double *u2,
+         const double *u4, double *xn, const double *us, double *dx, double *aux) {
+    return rk4_step(p, x, h, u1, u2, u4, xn, us, dx, aux);
+}
+int step_plan(void *const *plan, int with_sample) {
+    return rk4_step((const double *)plan[0], (const double *)plan[1],
+                    *(const double *)plan[2], (const double *)plan[3],
+                    (const double *)plan[4], (const double *)plan[5], (double *)plan[6],
+                    with_sample ? (const double *)plan[5] : 0, (double *)plan[7],
+                    (double *)plan[8]);
 }
 void eval_many(const double *p, long n, const double *X, const double *U, double *DX,
                double *AUX) {

@@ -1,21 +1,23 @@
 """Fixed-step RK4 simulation of the 10-DOF car (:mod:`his.models.car10dof`).
 
-Inputs, per RK4 stage (t, t + h/2, t + h):
+Inputs, per RK4 stage (t_k, t_k + h/2, t_k+1; the times are ``t_k = k h``, so the last
+stage's time is the new sample's and the next step's first):
 
 - road: a *position road* (has ``height(s)``: s (4,) = distance travelled by each wheel's
   contact point since t = 0 (m), returning ``(z (4,), dz_ds (4,))``; the elevation rate is
   ``dz_ds * ds/dt`` with ``ds/dt = v_x - r y_i``) or a *time road* ``road(t) -> (z, z_dot)``;
   a time road with ``time_invariant = True`` (:class:`his.road.FlatRoad`) is evaluated once;
 - driver: ``driver(t) -> (delta_sw [rad], ax_demand [m/s^2])``; None = straight ahead at
-  zero demand;
+  zero demand; one with ``pure = True`` (its value depends on t alone) is not called twice
+  in a row at the same time;
 - actuator: ``actuator(t, x) -> f_act (4,)`` [N], held over each step; or the ``f_act``
   argument of :meth:`Car10DOFSim.step`.
 
 With the compiled kernel a time road is stepped by one C call per step (``step`` of
-:mod:`his.models.car10dof_kernel`: the four stages and, when the new time equals t + h,
-the new sample's derivative), with the inputs evaluated once per distinct time (t,
-t + h/2, t + h); a position road needs the stage states, so it fills and evaluates each
-stage from Python. Both give the same numbers (tests/unit/sim/test_car10dof_sim.py).
+:mod:`his.models.car10dof_kernel`: the four stages and the new sample's derivative),
+with the inputs evaluated once per distinct time; a position road needs the stage
+states, so it fills and evaluates each stage from Python. Both give the same numbers
+(tests/unit/sim/test_car10dof_sim.py).
 
 Inputs that make no physical sense raise :class:`his.errors.ParameterError` naming the
 input, the time and the value: a negative or non-finite speed, a non-finite road or driver
@@ -37,13 +39,13 @@ _VOID_FNS = {}
 
 
 def _void_fns(lib):
-    """The kernel's ``deriv`` and ``step`` with void* arguments: integer addresses pass
-    fastest through ctypes."""
+    """The kernel's ``deriv`` and ``step_plan`` with void* arguments: integer addresses
+    pass fastest through ctypes."""
     if id(lib) not in _VOID_FNS:
         dll, vp = ctypes.CDLL(lib._name), ctypes.c_void_p
-        deriv, step = dll.deriv, dll.step
+        deriv, step = dll.deriv, dll.step_plan
         deriv.argtypes, deriv.restype = [vp] * 5, None
-        step.argtypes, step.restype = [vp, vp, ctypes.c_double] + [vp] * 7, ctypes.c_int
+        step.argtypes, step.restype = [vp, ctypes.c_int], ctypes.c_int
         _VOID_FNS[id(lib)] = deriv, step
     return _VOID_FNS[id(lib)]
 
@@ -140,20 +142,24 @@ class Car10DOFSim:
                                  f'got shape {np.shape(x0)}')
         self.index = 0
         self._f_act = _ZERO4
+        # a driver with ``pure = True`` (a function of t alone: his.manoeuvre's) is not
+        # called again at the time of its last call (the new sample's time is the next
+        # step's first stage time)
+        self._driver_pure = bool(getattr(driver, 'pure', False))
+        self._driver_last = (math.nan, None)
         self._road_const = None
         if not self.position_road and getattr(road, 'time_invariant', False):
             self._road_const = self._road(0.0, self.x)     # validated once, held
         # fused: one C call per step (time road); else a C call per stage (position road)
         self.fused = car.kernel is not None and not self.position_road
         if car.kernel is not None:   # fixed buffers: their addresses go straight to C
-            self._c_deriv, self._c_step = _void_fns(car.kernel)
+            self._c_deriv, self._c_step_plan = _void_fns(car.kernel)
             self._p_addr = car._p.ctypes.data
             self._xb, self._xs = np.zeros(car.n_states), np.zeros(car.n_states)
             self._k = np.zeros((4, car.n_states))
             # rows: the inputs of RK4 stages 1-4 (the fused step fills row 1 for stages 2
-            # and 3, row 2 stays unused); row 4 the new sample's when its time differs
-            # from t + h
-            self._u = np.zeros((5, kernel.N_U))
+            # and 3, row 2 stays unused; row 3 is also the new sample's)
+            self._u = np.zeros((4, kernel.N_U))
             if self._road_const is not None:
                 self._u[:, 2:6], self._u[:, 6:10] = self._road_const
             self._xb_addr, self._xs_addr = self._xb.ctypes.data, self._xs.ctypes.data
@@ -162,7 +168,12 @@ class Car10DOFSim:
             self._out_addr = [self._out.ctypes.data + 8 * k
                               for k in (0, car.n_states, 2 * car.n_states)]
             self._k_addr = [self._k[i].ctypes.data for i in range(4)]
-            self._u_addr = [self._u[i].ctypes.data for i in range(5)]
+            self._u_addr = [self._u[i].ctypes.data for i in range(4)]
+            self._h = np.array([self.dt])
+            ad, ob = self._u_addr, self._out_addr
+            self._plan = np.array([self._p_addr, self._xb_addr, self._h.ctypes.data, ad[0],
+                                   ad[1], ad[3], ob[0], ob[1], ob[2]], dtype=np.uintp)
+            self._plan_addr = self._plan.ctypes.data
         self._inputs(0.0, self.x)    # validates road and driver at t = 0
 
     @property
@@ -173,6 +184,8 @@ class Car10DOFSim:
     def _driver(self, t):
         if self.driver is None:
             return 0.0, 0.0
+        if t == self._driver_last[0]:    # a pure driver at the time of its last call
+            return self._driver_last[1]
         d, a = self.driver(t)
         d, a = float(d), float(a)
         if not (math.isfinite(d) and math.isfinite(a)):
@@ -180,6 +193,8 @@ class Car10DOFSim:
                                  f'ax_demand = {a!r} m/s^2; expected finite values')
         if abs(d) > self.car.delta_sw_max:
             raise _lock_error(self.car, t, d)
+        if self._driver_pure:
+            self._driver_last = (t, (d, a))
         return d, a
 
     def _road(self, t, x):
@@ -260,34 +275,23 @@ class Car10DOFSim:
 
         Returns the new sample (``with_sample``) or None.
         """
-        h, t, n = self.dt, self.t, self.car.n_states
-        th, t1 = t + 0.5 * h, t + h
+        h, t = self.dt, self.t
+        t_new = (self.index + 1) * h     # self.t after the step: the last stage's time
         u = self._u
-        u[:4, 10:14] = self._f_act
+        u[:, 10:14] = self._f_act
         self._fill_time(t, u[0])
-        self._fill_time(th, u[1])        # stages 2 and 3 (the C step reads row 1 twice)
-        self._fill_time(t1, u[3])
-        t_new = (self.index + 1) * h     # self.t after the step
-        same = with_sample and t_new == t1           # the sample's inputs are row 3
-        ad, ob = self._u_addr, self._out_addr
+        self._fill_time(t + 0.5 * h, u[1])   # stages 2 and 3 (the C step reads row 1 twice)
+        self._fill_time(t_new, u[3])
         self._xb[:] = self.x
-        bad = self._c_step(self._p_addr, self._xb_addr, h, ad[0], ad[1], ad[3], ob[0],
-                           ad[3] if same else None, ob[1] if same else None,
-                           ob[2] if same else None)
-        xn = self._out[:n].copy()
+        bad = self._c_step_plan(self._plan_addr, with_sample)
+        xn = self._out[:self.car.n_states].copy()
         if bad or xn[3] < -1e-6:
-            _check_state(xn, t1)
+            _check_state(xn, t_new)
         self.x = xn
         self.index += 1
-        if not with_sample:
-            return None
-        row = u[3]
-        if not same:                     # t + h rounds differently from (k + 1) h
-            row = u[4]
-            row[10:14] = self._f_act
-            self._fill_time(t_new, row)
-            self._c_deriv(self._p_addr, ob[0], ad[4], ob[1], ob[2])
-        return self._kernel_sample(self._out.copy(), row.copy(), self.index, t_new)
+        if with_sample:
+            return self._kernel_sample(self._out.copy(), u[3].copy(), self.index, t_new)
+        return None
 
     def _kernel_sample(self, out, row, index, t):
         """The sample of the kernel's ``out = [x (24), x_dot (24), aux (30)]`` and the
@@ -309,7 +313,7 @@ class Car10DOFSim:
             self._step_fused(False)
             return
         h, t = self.dt, self.t
-        th = t + 0.5 * h
+        th, t1 = t + 0.5 * h, (self.index + 1) * h      # t1: the new sample's time
         if self.car.kernel is not None:
             xb, xs, k, u = self._xb, self._xs, self._k, self._u
             xb[:] = self.x
@@ -318,7 +322,7 @@ class Car10DOFSim:
             for i, c in ((1, 0.5 * h), (2, 0.5 * h), (3, h)):
                 np.multiply(k[i - 1], c, out=xs)
                 xs += xb
-                self._fill(th if i < 3 else t + h, xs, u[i])
+                self._fill(th if i < 3 else t1, xs, u[i])
                 self._deriv(i, self._xs_addr)
             xn = xb + (h / 6.0) * (k[0] + 2.0 * (k[1] + k[2]) + k[3])
         else:
@@ -330,9 +334,9 @@ class Car10DOFSim:
             x3 = x + (0.5 * h) * k2
             k3 = f(th, x3, self._inputs(th, x3))
             x4 = x + h * k3
-            k4 = f(t + h, x4, self._inputs(t + h, x4))
+            k4 = f(t1, x4, self._inputs(t1, x4))
             xn = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        _check_state(xn, t + h)
+        _check_state(xn, t1)
         self.x = xn
         self.index += 1
 

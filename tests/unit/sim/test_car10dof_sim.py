@@ -151,3 +151,26 @@ def test_fused_step_raises_as_before(vehicle):
             sim.step()
     with pytest.raises(ParameterError, match='f_act'):
         sim.step(np.array([0.0, math.inf, 0.0, 0.0]))
+
+
+def test_pure_driver_is_not_called_twice_at_the_same_time(vehicle):
+    """``pure = True`` (his.manoeuvre's drivers): the sample's driver value is reused for
+    the next step's first stage; same samples as a driver called every time."""
+    car = Car10DOF(vehicle)
+
+    class Counting(BrakeSteerDriver):
+        calls = 0
+
+        def __call__(self, t):
+            type(self).calls += 1
+            return super().__call__(t)
+
+    class Impure(Counting):
+        pure = False
+        calls = 0
+
+    assert BrakeSteerDriver.pure and Counting.pure
+    _, a = _run(car, FlatRoad(4), Counting(brake_s=0.3, steer_lead_s=0.2), 400, 1e-3)
+    _, b = _run(car, FlatRoad(4), Impure(brake_s=0.3, steer_lead_s=0.2), 400, 1e-3)
+    _assert_same(a, b)
+    assert Counting.calls < Impure.calls
