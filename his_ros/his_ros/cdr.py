@@ -22,6 +22,7 @@ fixed arrays decode to float64 / uint8 / bool numpy arrays (fresh, writable).
 """
 
 import importlib
+import keyword
 import re
 import struct
 from types import SimpleNamespace
@@ -88,6 +89,7 @@ class Codec:
         self.n_strings = sum(1 for lf in self.leaves if lf[1] == 'string')
         self._structs = {}
         self._pack, self._string_lengths = self._generate()
+        self._build = self._generate_build()
         self._index_at = self._index_offset()
 
     # -- layout ---------------------------------------------------------------------------
@@ -204,29 +206,40 @@ class Codec:
             raise ValueError(f'{self.cls.__name__}: {exc} ({len(data)} bytes)') from None
         return self._build(flat)
 
-    def _build(self, flat):
-        root, i = SimpleNamespace(), 0
+    def _generate_build(self):
+        """Compile ``build(flat) -> record`` for this type: the flat tuple of the Struct's
+        unpack to the SimpleNamespace tree, straight-line (one nested constructor call),
+        strings checked for their NUL and decoded in field order."""
+        tree, lines, i = {}, [], 0
         for p, kind, prim, count in self.leaves:
-            node = root
+            node = tree
             for name in p[:-1]:
-                nxt = node.__dict__.get(name)
-                if nxt is None:
-                    nxt = node.__dict__[name] = SimpleNamespace()
-                node = nxt
+                node = node.setdefault(name, {})
             if kind == 'prim':
-                value = flat[i]
+                node[p[-1]] = f'flat[{i}]'
                 i += 1
             elif kind == 'array':
-                value = np.array(flat[i:i + count], dtype=_PRIM[prim][2])
+                node[p[-1]] = f'_array(flat[{i}:{i + count}], dtype=_DT_{prim})'
                 i += count
             else:
-                raw = flat[i + 1]
+                v = f'_s{len(lines)}'
+                lines += [f'    {v} = flat[{i + 1}]',
+                          f"    if {v}[-1:] != b'\\0': raise ValueError("
+                          f"'{self.cls.__name__}.{'.'.join(p)}: string without NUL')",
+                          f'    {v} = {v}[:-1].decode()']
+                node[p[-1]] = v
                 i += 2
-                if raw[-1:] != b'\0':
-                    raise ValueError(f'{self.cls.__name__}.{".".join(p)}: string without NUL')
-                value = raw[:-1].decode()
-            node.__dict__[p[-1]] = value
-        return root
+
+        def expr(node):
+            items = [(k, expr(v) if isinstance(v, dict) else v) for k, v in node.items()]
+            if any(keyword.iskeyword(k) for k, _ in items):     # not a keyword argument
+                return '_NS(**{' + ', '.join(f'{k!r}: {v}' for k, v in items) + '})'
+            return '_NS(' + ', '.join(f'{k}={v}' for k, v in items) + ')'
+        src = ['def build(flat):'] + lines + [f'    return {expr(tree)}']
+        ns = {'_NS': SimpleNamespace, '_array': np.array}
+        ns.update({f'_DT_{k}': v[2] for k, v in _PRIM.items()})
+        exec('\n'.join(src), ns)       # noqa: S102 - code built from the message definition
+        return ns['build']
 
     def peek_index(self, data):
         """``sample_index`` of a payload without decoding the rest (None if the type has no

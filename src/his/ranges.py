@@ -96,7 +96,13 @@ def check_state(X, z_g, z_g_dot):
     None, ``'non_finite'`` (a NaN or Inf) or ``'out_of_range'`` (finite but outside its
     physical range).
     """
-    v = np.concatenate((X, z_g, z_g_dot), dtype=float)
+    return check_state_parts(X, z_g, z_g_dot)
+
+
+def check_state_parts(*parts):
+    """:func:`check_state` of the parts of ``[X (14,), z_g (4,), z_g_dot (4,)]`` in that
+    order, e.g. ``(q, q_dot, z_g, z_g_dot)``: one concatenation, one comparison."""
+    v = np.concatenate(parts, dtype=float)
     if v.shape == _ALL_LO.shape and ((v >= _ALL_LO) & (v <= _ALL_HI)).all():   # NaN fails
         return None
     if not np.isfinite(v).all():

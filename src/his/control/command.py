@@ -241,7 +241,7 @@ class SwitchedCommand:
                 eta = eta_item[1] * self.has_gain
                 eta = eta / eta.sum() if eta.sum() > 0 else eta
                 name = 'blend'
-        if why or not np.isfinite(scale) or not 0 <= scale <= 1:
+        if why or not 0 <= scale <= 1:          # NaN compares False: not finite
             fault = '' if why else f'invalid pressure_scale {scale!r}'
             return self._out(None, False, name if not why else 'none', fault, eta, cfg,
                              eta_item)

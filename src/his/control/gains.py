@@ -340,13 +340,13 @@ def state_feedback(gains, x, eta, scale=1.0):
     if x.shape != (gains.n_states,):
         raise GainsError(f'state has shape {x.shape}; expected ({gains.n_states},) = '
                          f'{gains.state_names}')
-    if not (np.isfinite(scale) and 0.0 <= scale <= 1.0):
+    if not 0.0 <= scale <= 1.0:          # NaN compares False (a numpy call cost more)
         raise GainsError(f'scale = {scale!r}; expected a value in [0, 1]')
     u = -(gains.blend(eta) @ x)
     saturated = False
-    if gains.u_max is not None:
-        clipped = np.clip(u, -gains.u_max, gains.u_max)
-        saturated = bool(np.any(clipped != u))
+    if gains.u_max is not None:          # np.clip, NaN kept, without its dispatch
+        clipped = np.minimum(np.maximum(u, -gains.u_max), gains.u_max)
+        saturated = bool((clipped != u).any())
         u = clipped
     return scale * u, saturated
 

@@ -7,7 +7,7 @@ SwitchedCommand`) and the bag analysis (:func:`his.analyze.bag_mem.read_states`)
 
 import numpy as np
 
-from his.ranges import check_state as range_reason
+from his.ranges import check_state_parts
 
 N_Q = 7          #: 7-DOF coordinates (z_s, theta, phi, z_u1..4)
 N_WHEELS = 4     #: road inputs (FL, FR, RL, RR)
@@ -38,7 +38,7 @@ def check_state(q, q_dot, z_g, z_g_dot):
     zg, zgd = np.asarray(z_g, dtype=float), np.asarray(z_g_dot, dtype=float)
     if (q.shape, qd.shape, zg.shape, zgd.shape) != ((N_Q,), (N_Q,), (N_WHEELS,), (N_WHEELS,)):
         return None, WRONG_SIZE
-    reason = range_reason(np.concatenate((q, qd)), zg, zgd)
+    reason = check_state_parts(q, qd, zg, zgd)   # his.ranges.check_state of [q, q_dot]
     if reason is not None:
         return None, reason
     return q, qd, zg, zgd
