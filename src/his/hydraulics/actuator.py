@@ -201,52 +201,29 @@ class ActuatorModel:
         numpy form to 1e-12. With the compiled kernel the four stages run in C
         (:mod:`his.hydraulics.servo_kernel`, the same operations: bit for bit equal).
         """
-        a00, a01, a10, a11, b0, b1, c0, c1, lim, qmax = self._unit_floats()
+        unit = self._unit_floats()
+        lim = unit[8]
         u = min(max(float(held), -lim), lim)
-        cap, cc = LOAD_CAPACITANCE, c0 * c0 + c1 * c1
         if sd is None:
-            loads = None
+            q0 = qh = q1 = None
         else:
             (a0, a1, a2, a3), (v0, v1, v2, v3) = self.area.tolist(), np.asarray(sd, float).tolist()
             a0, a1, a2, a3 = a0 * v0, a1 * v1, a2 * v2, a3 * v3      # area * s_dot
             valves = self.valves
-            loads = []
-            for tau in (t0, t0 + dt / 2, t0 + dt):
-                s0, s1, s2, s3 = valves.pattern_list(tau)
-                loads.append(s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3)
-                if valves.progress(t0) >= 1.0:     # settled at t0: the same pattern later
-                    loads *= 3
-                    break
-
-        def f(x0, x1, q_load):
-            d0 = a00 * x0 + a01 * x1 + b0 * u
-            d1 = a10 * x0 + a11 * x1 + b1 * u
-            if q_load is None:
-                return d0, d1
-            rate = c0 * d0 + c1 * d1                # pressure rate eq 7.15 asks for (Pa/s)
-            q_v = min(max(cap * rate + q_load, -qmax), qmax)
-            actual = (q_v - q_load) / cap
-            p = c0 * x0 + c1 * x1
-            if abs(p) >= lim and actual * p > 0:
-                actual = 0.0                        # relief valve: the excess flow bypasses
-            if actual != rate:
-                d0 += (actual - rate) * c0 / cc
-                d1 += (actual - rate) * c1 / cc
-            return d0, d1
-        q0, qh, q1 = (None, None, None) if loads is None else loads
-        x0, x1 = float(x[0]), float(x[1])
+            s0, s1, s2, s3 = valves.pattern_list(t0)
+            q0 = qh = q1 = s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3
+            if valves.progress(t0) < 1.0:      # switching (settled: the same pattern later)
+                s0, s1, s2, s3 = valves.pattern_list(t0 + dt / 2)
+                qh = s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3
+                s0, s1, s2, s3 = valves.pattern_list(t0 + dt)
+                q1 = s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3
+        x0, x1 = x.tolist() if isinstance(x, np.ndarray) else (float(x[0]), float(x[1]))
         if self._servo is not None and self.use_c:
-            out = self._servo_out
-            self._servo(self._unit_c_addr, x0, x1, u, loads is not None,
-                        0.0 if q0 is None else q0, 0.0 if qh is None else qh,
-                        0.0 if q1 is None else q1, dt, self._servo_out_addr)
-            return out.copy()
-        k1 = f(x0, x1, q0)
-        k2 = f(x0 + dt / 2 * k1[0], x1 + dt / 2 * k1[1], qh)
-        k3 = f(x0 + dt / 2 * k2[0], x1 + dt / 2 * k2[1], qh)
-        k4 = f(x0 + dt * k3[0], x1 + dt * k3[1], q1)
-        return np.array([x0 + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-                         x1 + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])])
+            self._servo(self._unit_c_addr, x0, x1, u, sd is not None,
+                        0.0 if sd is None else q0, 0.0 if sd is None else qh,
+                        0.0 if sd is None else q1, dt, self._servo_out_addr)
+            return self._servo_out.copy()
+        return np.array(_rk4_floats(unit, u, x0, x1, q0, qh, q1, dt))
 
     def forces(self, t, s_dot=None):
         """Corner forces f_act (4,) [N] at plant time t (s), advancing the servo/valve model.
@@ -284,6 +261,37 @@ class ActuatorModel:
         # area * dp * pattern(t), per corner on floats (same products in the same order)
         return np.array([a * dp * s for a, s in zip(self.area.tolist(),
                                                     self.valves.pattern_list(t), strict=True)])
+
+
+def _rk4_floats(unit, u, x0, x1, q0, qh, q1, dt):
+    """The servo's RK4 step on Python floats (:meth:`ActuatorModel._rk4`): ``unit`` the
+    coefficients of :meth:`ActuatorModel._unit_floats`, ``u`` the saturated command (Pa),
+    ``q0, qh, q1`` the load flows (m^3/s) at t0, t0 + dt/2, t0 + dt (None: eq 7.15 alone).
+    Returns the state after ``dt`` (s) as two floats."""
+    a00, a01, a10, a11, b0, b1, c0, c1, lim, qmax = unit
+    cap, cc = LOAD_CAPACITANCE, c0 * c0 + c1 * c1
+
+    def f(x0, x1, q_load):
+        d0 = a00 * x0 + a01 * x1 + b0 * u
+        d1 = a10 * x0 + a11 * x1 + b1 * u
+        if q_load is None:
+            return d0, d1
+        rate = c0 * d0 + c1 * d1                # pressure rate eq 7.15 asks for (Pa/s)
+        q_v = min(max(cap * rate + q_load, -qmax), qmax)
+        actual = (q_v - q_load) / cap
+        p = c0 * x0 + c1 * x1
+        if abs(p) >= lim and actual * p > 0:
+            actual = 0.0                        # relief valve: the excess flow bypasses
+        if actual != rate:
+            d0 += (actual - rate) * c0 / cc
+            d1 += (actual - rate) * c1 / cc
+        return d0, d1
+    k1 = f(x0, x1, q0)
+    k2 = f(x0 + dt / 2 * k1[0], x1 + dt / 2 * k1[1], qh)
+    k3 = f(x0 + dt / 2 * k2[0], x1 + dt / 2 * k2[1], qh)
+    k4 = f(x0 + dt * k3[0], x1 + dt * k3[1], q1)
+    return (x0 + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            x1 + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
 
 
 class PressureUnitModel:

@@ -126,8 +126,9 @@ class DirectionalValveSet:
         """:meth:`pattern` as a list of 4 floats, ``(1 - lam) s_from + lam s_to`` per
         corner on Python floats (the 1 kHz actuator's path)."""
         lam = self.progress(t)
-        if lam >= 1.0:
+        if lam >= 1.0:             # (1 - 1) s_from + 1 s_to is s_to exactly (signs, zeros)
             self.state = self.target
+            return self._to_l.copy()
         a = 1 - lam
         return [a * f + lam * g for f, g in zip(self._from_l, self._to_l, strict=True)]
 

@@ -298,11 +298,11 @@ class Car10DOFSim:
         inputs ``row`` (14,), both owned by the sample (its arrays are views of them)."""
         n = self.car.n_states
         x, aux = out[:n], out[2 * n:]
-        al = aux.tolist()
+        al, rl = aux.tolist(), row.tolist()
         fr = al[0:4]
         return Car10DOFSample._of(
             index=index, t=t, x=x, x_dot=out[n:2 * n], q7=x[Q7], q7_dot=x[Q7_DOT],
-            z_g=row[2:6], z_g_dot=row[6:10], delta_sw=row[0].item(), ax_demand=row[1].item(),
+            z_g=row[2:6], z_g_dot=row[6:10], delta_sw=rl[0], ax_demand=rl[1],
             fz=aux[4:8], lift_off=np.array([v <= 0.0 for v in fr]), ax=al[28], ay=al[29],
             rcf=self.car.rcf_scalar(fr), f_act=self._f_act)
 

@@ -122,12 +122,13 @@ class Car10Plant:
     def measurement(self, s):
         """Sensor set of SuspensionMeasurement (see LinearPlant.measurement) plus ax, ay."""
         qdd = s.x_dot[13:20]
+        _, pitch_rate, roll_rate = s.q7_dot[:3].tolist()
         return {
             'deflection': self.linear.corner_deflection(s.q7),
             'hub_accel': qdd[3:].copy(),
-            'accel_vertical': float(qdd[0]),
-            'roll_rate': float(s.q7_dot[2]),
-            'pitch_rate': float(s.q7_dot[1]),
+            'accel_vertical': qdd[0].item(),
+            'roll_rate': roll_rate,
+            'pitch_rate': pitch_rate,
             'accel_lateral': float(s.ay),
             'accel_longitudinal': float(s.ax),
         }

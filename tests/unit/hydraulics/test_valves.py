@@ -71,3 +71,19 @@ def test_switch_pressure_transient_mixing():
     assert switch_pressure_transient(10e5, 1) == pytest.approx(5e5)
     with pytest.raises(ParameterError):
         switch_pressure_transient(1.0, 4)
+
+
+def test_pattern_list_equals_the_numpy_ramp_bit_for_bit():
+    """pattern_list (Python floats, settled: s_to itself) against the numpy form
+    ``(1 - lam) s_from + lam s_to`` it replaced, before, through and after switches."""
+    v = DirectionalValveSet('passive', switch_time=0.04)
+    for config, t_cmd in (('roll', 0.1), ('pitch', 0.12), ('articulation', 0.3),
+                          ('locked', 0.5)):
+        v.command(config, t_cmd)
+        for t in np.concatenate([np.linspace(t_cmd - 0.01, t_cmd + 0.06, 141), [np.nan]]):
+            start, end, lam = v._from.copy(), v._to.copy(), v.progress(t)
+            want = (1 - lam) * start + lam * end
+            got = v.pattern_list(t)
+            np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(v.pattern(t), want)
+    assert v.state == 'locked' and v.pattern_list(1.0) == [0.0, 0.0, 0.0, 0.0]
