@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from his.control.gains import CONTROL_MODES, GainsError, full_state, state_feedback, state_indices
+from his.control.gains import CONTROL_MODES, GainsError, state_feedback, state_indices
 from his.control.supervisor import CONFIGS, control_mode_ratios
 from his.hydraulics.actuator import PressureUnitModel
 from his.models.state import check_state
@@ -122,6 +122,10 @@ class SwitchedCommand:
     def __init__(self, gains, use_supervisor=True, settings=None, history=64):
         self.gains = gains
         self.index = state_indices(gains)
+        n = len(self.index)
+        # the gains' states as a slice of full_state when they are its first n entries
+        self._take = (slice(0, n) if np.array_equal(self.index, np.arange(n))
+                      else self.index)
         self.active_his = gains.architecture == 'active_his'
         self.use_supervisor = self.active_his or bool(use_supervisor)
         self.settings = DEFAULTS.settings() if settings is None else settings
@@ -214,7 +218,9 @@ class SwitchedCommand:
                              self.u_prev[0])   # would jitter dt by ~0.24 us
             dp, dp_dot = self.pcu.states(self.u_prev[0])
         self.t_prev = step_ns
-        x = full_state(q, qd, zg, zgd, dp, dp_dot)[self.index]
+        # full_state(q, qd, zg, zgd, dp, dp_dot)[self.index], of the arrays check_state
+        # has checked (float, shapes (7,), (7,), (4,), (4,)): no second check
+        x = np.concatenate((q, qd, zg, zgd, (float(dp), float(dp_dot))))[self._take]
         scale, eta, name, why = 1.0, np.zeros(len(CONTROL_MODES)), 'none', ''
         config = None
         if self.use_supervisor:
