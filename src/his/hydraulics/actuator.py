@@ -43,6 +43,7 @@ import numpy as np
 from his.errors import ParameterError
 from his.hydraulics.cylinders import CylinderSet
 from his.hydraulics.pressure_unit import LOAD_CAPACITANCE, PressureControlUnit
+from his.hydraulics.servo_kernel import load_servo
 from his.hydraulics.valves import DirectionalValveSet
 from his.ranges import FORCE_N, PRESSURE_PA
 
@@ -124,6 +125,11 @@ class ActuatorModel:
         self.dp = 0.0              # load pressure of the last forces() call (Pa)
         self.p_held = 0.0          # pressure command held since the last forces() call (Pa)
         self.s_dot_held = None     # strut rates (4,) [m/s] held since then (None = no flow)
+        self._unit_of = None       # the pcu whose coefficients _unit holds (_unit_floats)
+        self._servo = load_servo() if self.modelled else None
+        self.use_c = True          # False: the Python-float servo step (the reference)
+        self._servo_out = np.zeros(2)
+        self._servo_out_addr = self._servo_out.ctypes.data
 
     # -- inputs ---------------------------------------------------------------------------
     def set_command(self, t_stamp, sample_index, enabled, pressure, force):
@@ -134,7 +140,9 @@ class ActuatorModel:
         # the bounds compared on floats (NaN compares False): a numpy call per bound cost
         # more than the check at 1 kHz
         (f_lo, f_hi), (p_lo, p_hi) = FORCE_N, PRESSURE_PA
-        if force.shape != (4,) or not all(f_lo <= v <= f_hi for v in force.tolist()) \
+        fl = force.tolist()
+        if len(fl) != 4 or not (f_lo <= fl[0] <= f_hi and f_lo <= fl[1] <= f_hi
+                                and f_lo <= fl[2] <= f_hi and f_lo <= fl[3] <= f_hi) \
                 or not p_lo <= float(pressure) <= p_hi or not math.isfinite(t_stamp):
             self.counts['rejected'] += 1
             return False
@@ -165,6 +173,22 @@ class ActuatorModel:
             return 0.0, np.zeros(4)
         return pressure, force
 
+    def _unit_floats(self):
+        """The pressure unit's A (row-major), B, C, dp_max and flow_max as Python floats,
+        read again whenever ``self.pcu`` is another object."""
+        pcu = self.pcu
+        if self._unit_of is not pcu:
+            (a00, a01), (a10, a11) = pcu.A.tolist()
+            b0, b1 = pcu.B[:, 0].tolist()
+            c0, c1 = pcu.C[0].tolist()
+            self._unit = (a00, a01, a10, a11, b0, b1, c0, c1, float(pcu.limits.dp_max),
+                          float(pcu.limits.flow_max))
+            # the C step's coefficients (his.hydraulics.servo_kernel): + C_h, c0^2 + c1^2
+            self._unit_c = np.array(self._unit + (LOAD_CAPACITANCE, c0 * c0 + c1 * c1))
+            self._unit_c_addr = self._unit_c.ctypes.data
+            self._unit_of = pcu
+        return self._unit
+
     def _rk4(self, x, held, sd, t0, dt):
         """One RK4 step of the servo state (2,) over [t0, t0 + dt] with the command ``held``
         (Pa) and the strut rates ``sd`` (4,) [m/s] (None = eq 7.15 alone) held.
@@ -174,44 +198,32 @@ class ActuatorModel:
         with ``q_load = (a s_dot) . pattern(tau)``, written out on Python floats for the
         two-state unit (the plant calls it at 1 kHz; a numpy call per stage cost more than
         the arithmetic). tests/unit/hydraulics/test_actuator.py checks it against the
-        numpy form to 1e-12.
+        numpy form to 1e-12. With the compiled kernel the four stages run in C
+        (:mod:`his.hydraulics.servo_kernel`, the same operations: bit for bit equal).
         """
-        pcu = self.pcu
-        (a00, a01), (a10, a11) = pcu.A.tolist()
-        b0, b1 = pcu.B[:, 0].tolist()
-        c0, c1 = pcu.C[0].tolist()
-        lim, qmax = pcu.limits.dp_max, pcu.limits.flow_max
+        unit = self._unit_floats()
+        lim = unit[8]
         u = min(max(float(held), -lim), lim)
-        cap, cc = LOAD_CAPACITANCE, c0 * c0 + c1 * c1
         if sd is None:
-            loads = None
+            q0 = qh = q1 = None
         else:
-            asd = self.area * sd
-            loads = [float(self.valves.pattern(tau) @ asd) for tau in (t0, t0 + dt / 2, t0 + dt)]
-
-        def f(x0, x1, q_load):
-            d0 = a00 * x0 + a01 * x1 + b0 * u
-            d1 = a10 * x0 + a11 * x1 + b1 * u
-            if q_load is None:
-                return d0, d1
-            rate = c0 * d0 + c1 * d1                # pressure rate eq 7.15 asks for (Pa/s)
-            q_v = min(max(cap * rate + q_load, -qmax), qmax)
-            actual = (q_v - q_load) / cap
-            p = c0 * x0 + c1 * x1
-            if abs(p) >= lim and actual * p > 0:
-                actual = 0.0                        # relief valve: the excess flow bypasses
-            if actual != rate:
-                d0 += (actual - rate) * c0 / cc
-                d1 += (actual - rate) * c1 / cc
-            return d0, d1
-        q0, qh, q1 = (None, None, None) if loads is None else loads
-        x0, x1 = float(x[0]), float(x[1])
-        k1 = f(x0, x1, q0)
-        k2 = f(x0 + dt / 2 * k1[0], x1 + dt / 2 * k1[1], qh)
-        k3 = f(x0 + dt / 2 * k2[0], x1 + dt / 2 * k2[1], qh)
-        k4 = f(x0 + dt * k3[0], x1 + dt * k3[1], q1)
-        return np.array([x0 + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-                         x1 + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])])
+            (a0, a1, a2, a3), (v0, v1, v2, v3) = self.area.tolist(), np.asarray(sd, float).tolist()
+            a0, a1, a2, a3 = a0 * v0, a1 * v1, a2 * v2, a3 * v3      # area * s_dot
+            valves = self.valves
+            s0, s1, s2, s3 = valves.pattern_list(t0)
+            q0 = qh = q1 = s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3
+            if valves.progress(t0) < 1.0:      # switching (settled: the same pattern later)
+                s0, s1, s2, s3 = valves.pattern_list(t0 + dt / 2)
+                qh = s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3
+                s0, s1, s2, s3 = valves.pattern_list(t0 + dt)
+                q1 = s0 * a0 + s1 * a1 + s2 * a2 + s3 * a3
+        x0, x1 = x.tolist() if isinstance(x, np.ndarray) else (float(x[0]), float(x[1]))
+        if self._servo is not None and self.use_c:
+            self._servo(self._unit_c_addr, x0, x1, u, sd is not None,
+                        0.0 if sd is None else q0, 0.0 if sd is None else qh,
+                        0.0 if sd is None else q1, dt, self._servo_out_addr)
+            return self._servo_out.copy()
+        return np.array(_rk4_floats(unit, u, x0, x1, q0, qh, q1, dt))
 
     def forces(self, t, s_dot=None):
         """Corner forces f_act (4,) [N] at plant time t (s), advancing the servo/valve model.
@@ -227,7 +239,7 @@ class ActuatorModel:
         t = float(t)
         if s_dot is not None:
             s_dot = np.asarray(s_dot, dtype=float).reshape(-1)
-            if s_dot.shape != (4,) or not np.isfinite(s_dot).all():
+            if s_dot.shape != (4,) or not all(map(math.isfinite, s_dot.tolist())):
                 self.counts['rejected'] += 1
                 s_dot = None
         if not self.flow_limited:
@@ -245,8 +257,41 @@ class ActuatorModel:
             self.x_pcu = self._rk4(self.x_pcu, self.p_held, self.s_dot_held, t - dt, dt)
         self.p_held = pressure       # zero-order hold from t on (causal: acts after t)
         self.s_dot_held = s_dot      # the strut rates at t, held over the next interval
-        self.dp = self.pcu.output(self.x_pcu)
-        return self.area * self.dp * self.valves.pattern(t)
+        self.dp = dp = self.pcu.output(self.x_pcu)
+        # area * dp * pattern(t), per corner on floats (same products in the same order)
+        return np.array([a * dp * s for a, s in zip(self.area.tolist(),
+                                                    self.valves.pattern_list(t), strict=True)])
+
+
+def _rk4_floats(unit, u, x0, x1, q0, qh, q1, dt):
+    """The servo's RK4 step on Python floats (:meth:`ActuatorModel._rk4`): ``unit`` the
+    coefficients of :meth:`ActuatorModel._unit_floats`, ``u`` the saturated command (Pa),
+    ``q0, qh, q1`` the load flows (m^3/s) at t0, t0 + dt/2, t0 + dt (None: eq 7.15 alone).
+    Returns the state after ``dt`` (s) as two floats."""
+    a00, a01, a10, a11, b0, b1, c0, c1, lim, qmax = unit
+    cap, cc = LOAD_CAPACITANCE, c0 * c0 + c1 * c1
+
+    def f(x0, x1, q_load):
+        d0 = a00 * x0 + a01 * x1 + b0 * u
+        d1 = a10 * x0 + a11 * x1 + b1 * u
+        if q_load is None:
+            return d0, d1
+        rate = c0 * d0 + c1 * d1                # pressure rate eq 7.15 asks for (Pa/s)
+        q_v = min(max(cap * rate + q_load, -qmax), qmax)
+        actual = (q_v - q_load) / cap
+        p = c0 * x0 + c1 * x1
+        if abs(p) >= lim and actual * p > 0:
+            actual = 0.0                        # relief valve: the excess flow bypasses
+        if actual != rate:
+            d0 += (actual - rate) * c0 / cc
+            d1 += (actual - rate) * c1 / cc
+        return d0, d1
+    k1 = f(x0, x1, q0)
+    k2 = f(x0 + dt / 2 * k1[0], x1 + dt / 2 * k1[1], qh)
+    k3 = f(x0 + dt / 2 * k2[0], x1 + dt / 2 * k2[1], qh)
+    k4 = f(x0 + dt * k3[0], x1 + dt * k3[1], q1)
+    return (x0 + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            x1 + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
 
 
 class PressureUnitModel:

@@ -1,14 +1,23 @@
 """Fixed-step RK4 simulation of the 10-DOF car (:mod:`his.models.car10dof`).
 
-Inputs, per RK4 stage (t, t + h/2, t + h):
+Inputs, per RK4 stage (t_k, t_k + h/2, t_k+1; the times are ``t_k = k h``, so the last
+stage's time is the new sample's and the next step's first):
 
 - road: a *position road* (has ``height(s)``: s (4,) = distance travelled by each wheel's
   contact point since t = 0 (m), returning ``(z (4,), dz_ds (4,))``; the elevation rate is
   ``dz_ds * ds/dt`` with ``ds/dt = v_x - r y_i``) or a *time road* ``road(t) -> (z, z_dot)``;
+  a time road with ``time_invariant = True`` (:class:`his.road.FlatRoad`) is evaluated once;
 - driver: ``driver(t) -> (delta_sw [rad], ax_demand [m/s^2])``; None = straight ahead at
-  zero demand;
+  zero demand; one with ``pure = True`` (its value depends on t alone) is not called twice
+  in a row at the same time;
 - actuator: ``actuator(t, x) -> f_act (4,)`` [N], held over each step; or the ``f_act``
   argument of :meth:`Car10DOFSim.step`.
+
+With the compiled kernel a time road is stepped by one C call per step (``step`` of
+:mod:`his.models.car10dof_kernel`: the four stages and the new sample's derivative),
+with the inputs evaluated once per distinct time; a position road needs the stage
+states, so it fills and evaluates each stage from Python. Both give the same numbers
+(tests/unit/sim/test_car10dof_sim.py).
 
 Inputs that make no physical sense raise :class:`his.errors.ParameterError` naming the
 input, the time and the value: a negative or non-finite speed, a non-finite road or driver
@@ -26,17 +35,19 @@ from his.models import car10dof_kernel as kernel
 from his.models.car10dof import Q7, Q7_DOT, CarInputs, S
 
 _ZERO4 = np.zeros(4)
-_VOID_DERIV = {}
+_VOID_FNS = {}
 
 
-def _void_deriv(lib):
-    """The kernel's deriv with void* arguments: integer addresses pass fastest."""
-    if id(lib) not in _VOID_DERIV:
-        fn = ctypes.CDLL(lib._name).deriv
-        fn.argtypes = [ctypes.c_void_p] * 5
-        fn.restype = None
-        _VOID_DERIV[id(lib)] = fn
-    return _VOID_DERIV[id(lib)]
+def _void_fns(lib):
+    """The kernel's ``deriv`` and ``step_plan`` with void* arguments: integer addresses
+    pass fastest through ctypes."""
+    if id(lib) not in _VOID_FNS:
+        dll, vp = ctypes.CDLL(lib._name), ctypes.c_void_p
+        deriv, step = dll.deriv, dll.step_plan
+        deriv.argtypes, deriv.restype = [vp] * 5, None
+        step.argtypes, step.restype = [vp, ctypes.c_int], ctypes.c_int
+        _VOID_FNS[id(lib)] = deriv, step
+    return _VOID_FNS[id(lib)]
 
 
 @dataclass(frozen=True)
@@ -85,6 +96,14 @@ class Car10DOFSample:
     rcf: float
     f_act: np.ndarray
 
+    @classmethod
+    def _of(cls, **fields):
+        """A sample from all its fields, without the frozen ``__init__``'s per-field
+        ``object.__setattr__`` (10 us at 1 kHz); the simulation's stepping path only."""
+        s = object.__new__(cls)
+        s.__dict__.update(fields)
+        return s
+
 
 class Car10DOFSim:
     """The 10-DOF car on a road with a driver, stepped with RK4 at a fixed rate.
@@ -123,15 +142,38 @@ class Car10DOFSim:
                                  f'got shape {np.shape(x0)}')
         self.index = 0
         self._f_act = _ZERO4
+        # a driver with ``pure = True`` (a function of t alone: his.manoeuvre's) is not
+        # called again at the time of its last call (the new sample's time is the next
+        # step's first stage time)
+        self._driver_pure = bool(getattr(driver, 'pure', False))
+        self._driver_last = (math.nan, None)
+        self._road_const = None
+        if not self.position_road and getattr(road, 'time_invariant', False):
+            self._road_const = self._road(0.0, self.x)     # validated once, held
+        # fused: one C call per step (time road); else a C call per stage (position road)
+        self.fused = car.kernel is not None and not self.position_road
         if car.kernel is not None:   # fixed buffers: their addresses go straight to C
-            self._c_deriv = _void_deriv(car.kernel)
+            self._c_deriv, self._c_step_plan = _void_fns(car.kernel)
             self._p_addr = car._p.ctypes.data
             self._xb, self._xs = np.zeros(car.n_states), np.zeros(car.n_states)
             self._k = np.zeros((4, car.n_states))
+            # rows: the inputs of RK4 stages 1-4 (the fused step fills row 1 for stages 2
+            # and 3, row 2 stays unused; row 3 is also the new sample's)
             self._u = np.zeros((4, kernel.N_U))
+            if self._road_const is not None:
+                self._u[:, 2:6], self._u[:, 6:10] = self._road_const
             self._xb_addr, self._xs_addr = self._xb.ctypes.data, self._xs.ctypes.data
+            # the fused step's output: [x_new (24), x_dot (24), aux (30)] of the new sample
+            self._out = np.zeros(2 * car.n_states + kernel.N_AUX)
+            self._out_addr = [self._out.ctypes.data + 8 * k
+                              for k in (0, car.n_states, 2 * car.n_states)]
             self._k_addr = [self._k[i].ctypes.data for i in range(4)]
             self._u_addr = [self._u[i].ctypes.data for i in range(4)]
+            self._h = np.array([self.dt])
+            ad, ob = self._u_addr, self._out_addr
+            self._plan = np.array([self._p_addr, self._xb_addr, self._h.ctypes.data, ad[0],
+                                   ad[1], ad[3], ob[0], ob[1], ob[2]], dtype=np.uintp)
+            self._plan_addr = self._plan.ctypes.data
         self._inputs(0.0, self.x)    # validates road and driver at t = 0
 
     @property
@@ -142,6 +184,8 @@ class Car10DOFSim:
     def _driver(self, t):
         if self.driver is None:
             return 0.0, 0.0
+        if t == self._driver_last[0]:    # a pure driver at the time of its last call
+            return self._driver_last[1]
         d, a = self.driver(t)
         d, a = float(d), float(a)
         if not (math.isfinite(d) and math.isfinite(a)):
@@ -149,9 +193,13 @@ class Car10DOFSim:
                                  f'ax_demand = {a!r} m/s^2; expected finite values')
         if abs(d) > self.car.delta_sw_max:
             raise _lock_error(self.car, t, d)
+        if self._driver_pure:
+            self._driver_last = (t, (d, a))
         return d, a
 
     def _road(self, t, x):
+        if self._road_const is not None:
+            return self._road_const[0].copy(), self._road_const[1].copy()
         if self.position_road:
             z, dz = self.road.height(x[S])
             z = np.asarray(z, dtype=float)
@@ -171,6 +219,13 @@ class Car10DOFSim:
         u[0], u[1] = self._driver(t)
         u[2:6], u[6:10] = self._road(t, x)
         u[10:14] = self._f_act
+
+    def _fill_time(self, t, u):
+        """Write the driver and time-road inputs at t into the row u (14,) (f_act apart);
+        a time-invariant road's columns were written once."""
+        u[0], u[1] = self._driver(t)
+        if self._road_const is None:
+            u[2:6], u[6:10] = self._road(t, None)
 
     def _inputs(self, t, x):
         d, a = self._driver(t)
@@ -211,15 +266,54 @@ class Car10DOFSim:
             self._f_act = _ZERO4
             return
         fa = np.asarray(f_act, dtype=float)
-        if fa.shape != (4,) or not np.isfinite(fa).all():
+        if fa.shape != (4,) or not all(map(math.isfinite, fa.tolist())):
             raise ParameterError(f'f_act must be 4 finite forces (N), got {f_act!r}')
         self._f_act = fa
+
+    def _step_fused(self, with_sample):
+        """One RK4 step in one C call (time road); the new sample too when asked for.
+
+        Returns the new sample (``with_sample``) or None.
+        """
+        h, t = self.dt, self.t
+        t_new = (self.index + 1) * h     # self.t after the step: the last stage's time
+        u = self._u
+        u[:, 10:14] = self._f_act
+        self._fill_time(t, u[0])
+        self._fill_time(t + 0.5 * h, u[1])   # stages 2 and 3 (the C step reads row 1 twice)
+        self._fill_time(t_new, u[3])
+        self._xb[:] = self.x
+        bad = self._c_step_plan(self._plan_addr, with_sample)
+        xn = self._out[:self.car.n_states].copy()
+        if bad or xn[3] < -1e-6:
+            _check_state(xn, t_new)
+        self.x = xn
+        self.index += 1
+        if with_sample:
+            return self._kernel_sample(self._out.copy(), u[3].copy(), self.index, t_new)
+        return None
+
+    def _kernel_sample(self, out, row, index, t):
+        """The sample of the kernel's ``out = [x (24), x_dot (24), aux (30)]`` and the
+        inputs ``row`` (14,), both owned by the sample (its arrays are views of them)."""
+        n = self.car.n_states
+        x, aux = out[:n], out[2 * n:]
+        al, rl = aux.tolist(), row.tolist()
+        fr = al[0:4]
+        return Car10DOFSample._of(
+            index=index, t=t, x=x, x_dot=out[n:2 * n], q7=x[Q7], q7_dot=x[Q7_DOT],
+            z_g=row[2:6], z_g_dot=row[6:10], delta_sw=rl[0], ax_demand=rl[1],
+            fz=aux[4:8], lift_off=np.array([v <= 0.0 for v in fr]), ax=al[28], ay=al[29],
+            rcf=self.car.rcf_scalar(fr), f_act=self._f_act)
 
     def advance(self, f_act=None):
         """Advance one RK4 step without building a sample (fast path)."""
         self._set_f_act(f_act)
+        if self.fused:
+            self._step_fused(False)
+            return
         h, t = self.dt, self.t
-        th = t + 0.5 * h
+        th, t1 = t + 0.5 * h, (self.index + 1) * h      # t1: the new sample's time
         if self.car.kernel is not None:
             xb, xs, k, u = self._xb, self._xs, self._k, self._u
             xb[:] = self.x
@@ -228,7 +322,7 @@ class Car10DOFSim:
             for i, c in ((1, 0.5 * h), (2, 0.5 * h), (3, h)):
                 np.multiply(k[i - 1], c, out=xs)
                 xs += xb
-                self._fill(th if i < 3 else t + h, xs, u[i])
+                self._fill(th if i < 3 else t1, xs, u[i])
                 self._deriv(i, self._xs_addr)
             xn = xb + (h / 6.0) * (k[0] + 2.0 * (k[1] + k[2]) + k[3])
         else:
@@ -240,9 +334,9 @@ class Car10DOFSim:
             x3 = x + (0.5 * h) * k2
             k3 = f(th, x3, self._inputs(th, x3))
             x4 = x + h * k3
-            k4 = f(t + h, x4, self._inputs(t + h, x4))
+            k4 = f(t1, x4, self._inputs(t1, x4))
             xn = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        _check_state(xn, t + h)
+        _check_state(xn, t1)
         self.x = xn
         self.index += 1
 
@@ -254,6 +348,9 @@ class Car10DOFSim:
         f_act : array_like, shape (4,), optional
             Actuator forces (N) held over this step; default: the actuator callable, or 0.
         """
+        if self.fused:
+            self._set_f_act(f_act)
+            return self._step_fused(True)
         self.advance(f_act)
         return self.sample()
 
