@@ -23,9 +23,14 @@ Figures per node (``cpu`` section): CPU share of a core over the run window, µs
 mem and controller states received, supervisor mode samples, recorder messages recorded),
 next to the echo's µs per message (1 in + 1 out) of the same run. Per topic stream
 (``topics``): messages recorded in the bag and their rate.
-Latencies (this process's arrival time against the stamp, which is the wall-clock due time
-of the plant sample the message was computed from): the servo loop (ServoCommand) and the
-mode path (CircuitConfig), p50/p99/max. Loop health from the last /diagnostics: plant
+Latencies, measured where the loop ends, at the plant's actuator: a ServoCommand's (servo
+loop) and a CircuitConfig's (mode path) arrival at the plant against its stamp, the
+wall-clock due time of the plant sample it was computed from (``servo_loop_p50_us`` /
+``_p99_us``, ``mode_path_*`` on the plant's last /diagnostics: the last 60 s of the run).
+With ``--probe`` this process also subscribes to both topics and reports its own arrival
+times (p50/p99/max); that makes every writer hand its samples to DDS for one more reader,
+and on a saturated 2-core machine the probe's own reception lags, so it is off by default.
+Loop health from the last /diagnostics: plant
 ``overruns`` / ``published``, controller ``dropped_late``, mem ``dropped_stale``.
 The load average (1, 5, 15 min, at the start and at the end) and the CPU model are printed.
 
@@ -252,10 +257,11 @@ def stack_phase(a, env, logdir):
         for st in arr.status:
             diag[st.name] = {v.key: v.value for v in st.values}
     node.create_subscription(RunStatus, '/his/run_status', on_status, qos.STATUS)
-    node.create_subscription(ServoCommand, '/his/servo_command', lambda m: servo.append(
-        (time.time_ns(), stamp_ns(m.header.stamp), m.enabled)), qos.SENSOR)
-    node.create_subscription(CircuitConfig, '/his/circuit_config', lambda m: config.append(
-        (time.time_ns(), stamp_ns(m.header.stamp))), qos.SENSOR)
+    if a.probe:
+        node.create_subscription(ServoCommand, '/his/servo_command', lambda m: servo.append(
+            (time.time_ns(), stamp_ns(m.header.stamp), m.enabled)), qos.SENSOR)
+        node.create_subscription(CircuitConfig, '/his/circuit_config', lambda m: config.append(
+            (time.time_ns(), stamp_ns(m.header.stamp))), qos.SENSOR)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
     spin = BackgroundSpin(node)
     pids, out = {}, []
@@ -333,6 +339,9 @@ def stack_phase(a, env, logdir):
               'mem_dropped_stale': int(dv('/mem', 'dropped_stale')),
               'supervisor_mode_samples': int(dv('supervisor', 'mode_samples')),
               'recorder_recorded': int(dv('recorder', 'recorded'))}
+    for path in ('servo_loop', 'mode_path'):       # at the plant (his_ros.actuation)
+        for q in ('p50', 'p99'):
+            health[f'{path}_{q}_ms'] = dv('plant', f'{path}_{q}_us', float('nan')) * 1e-3
     health['overrun_pct'] = 100 * health['plant_overruns'] / max(published, 1)
     health['late_pct'] = 100 * health['controller_dropped_late'] / max(published, 1)
     return {'exit_code': code, 'samples': n_samples, 'cpu': cpu, 'loop_cores': round(loop, 3),
@@ -353,18 +362,24 @@ def report_stack(s, echo):
     print('  topics: ' + ', '.join(f'{t} {v["rate_hz"]:.0f} Hz'
                                    for t, v in s['topics'].items()))
     h, sv, md = s['health'], s['servo_ms'], s['mode_ms']
-    print(f'  servo loop (due time -> ServoCommand here) p50 {sv["p50"]:.2f} p99 '
-          f'{sv["p99"]:.2f} max {sv["max"]:.1f} ms over {s["servo_n"]}; mode path (due '
-          f'time -> CircuitConfig) p50 {md["p50"]:.2f} p99 {md["p99"]:.2f} max '
-          f'{md["max"]:.1f} ms over {s["mode_n"]}')
+    print(f'  at the plant: servo loop (due time -> ServoCommand) p50 '
+          f'{h["servo_loop_p50_ms"]:.2f} p99 {h["servo_loop_p99_ms"]:.2f} ms; mode path (due '
+          f'time -> CircuitConfig) p50 {h["mode_path_p50_ms"]:.2f} p99 '
+          f'{h["mode_path_p99_ms"]:.2f} ms')
+    if s['servo_n']:
+        print(f'  probe here: servo loop p50 {sv["p50"]:.2f} p99 {sv["p99"]:.2f} max '
+              f'{sv["max"]:.1f} ms over {s["servo_n"]}; mode path p50 {md["p50"]:.2f} p99 '
+              f'{md["p99"]:.2f} max {md["max"]:.1f} ms over {s["mode_n"]}')
     print(f'  health: {h}')
     t = TARGETS
     checks = (('plant overruns <= 0.1 %', h['overrun_pct'] <= t['overrun_pct'],
                f'{h["overrun_pct"]:.2f} %'),
               ('controller late drops <= 0.1 %', h['late_pct'] <= t['late_pct'],
                f'{h["late_pct"]:.2f} %'),
-              ('servo loop p99 < 3 ms', sv['p99'] < t['servo_p99_ms'], f'{sv["p99"]:.2f} ms'),
-              ('mode path p99 < 5 ms', md['p99'] < t['mode_p99_ms'], f'{md["p99"]:.2f} ms'),
+              ('servo loop p99 < 3 ms', h['servo_loop_p99_ms'] < t['servo_p99_ms'],
+               f'{h["servo_loop_p99_ms"]:.2f} ms'),
+              ('mode path p99 < 5 ms', h['mode_path_p99_ms'] < t['mode_p99_ms'],
+               f'{h["mode_path_p99_ms"]:.2f} ms'),
               ('whole loop <= 1.2 cores', s['loop_cores'] <= t['cores'],
                f'{s["loop_cores"]:.3f} cores'))
     for what, ok, val in checks:
@@ -377,6 +392,9 @@ def main(argv=None):
     ap.add_argument('--rate', type=float, default=1000.0, help='echo publish rate (Hz)')
     ap.add_argument('--dt-ms', type=float, default=1.0, help="the stack's plant step (ms)")
     ap.add_argument('--stack', default=str(REPO / 'stacks' / 'closed_loop_realtime.yaml'))
+    ap.add_argument('--probe', action='store_true',
+                    help='also subscribe to /his/servo_command and /his/circuit_config here and '
+                         'report their arrival here (an extra DDS reader of the loop)')
     ap.add_argument('--layouts', action='store_true',
                     help='run the stack phase for the three process layouts of the real-time '
                          'stack in one run: control container (closed_loop_realtime.yaml), '

@@ -32,6 +32,9 @@ Timing modes:
   the start + sample time); the node catches up if it falls behind (no sample is skipped,
   the time base does not drift) and counts each sample published more than
   ``realtime.max_lag_s`` late as an overrun (``overruns``, ``max_lag_s`` on /diagnostics).
+  With actuation it measures the loop where it ends: ``servo_loop_p50_us`` / ``_p99_us``
+  (a ServoCommand's arrival against the due time of its state sample) and ``mode_path_*``
+  (the same for a CircuitConfig) on /diagnostics (his_ros.actuation).
   ``realtime.start`` (default ``auto``: wait for a bounded run, start at once for an
   unbounded one) makes it wait for the same start condition as lock-step: the
   ``lockstep.min_subscribers`` on the state topic and the ``lockstep.wait_topics``, then
@@ -100,7 +103,7 @@ class PlantNode(HisNode):
             self.act = ActuationInput(self, ActuatorModel(
                 p['actuation.architecture'], p['actuation.hydraulics'], p['actuation.timeout_s'],
                 flow_limited=p['actuation.flow_limited']),
-                self.diag, 'lockstep' if self.lockstep else 'sensor')
+                self.diag, 'lockstep' if self.lockstep else 'sensor', latency=not self.lockstep)
             self.diag.set_value('actuation', p['actuation.architecture'])
         self.road = getattr(self.plant, 'sim', self.plant).road
         if road_type == 'rig_command' and scenario is None:

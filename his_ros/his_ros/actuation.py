@@ -4,12 +4,22 @@
 :class:`his.hydraulics.actuator.ActuatorModel` (the physics, no ROS); in lock-step,
 :meth:`ActuationInput.has_command` / :meth:`ActuationInput.has_config` tell the plant when
 command k / the configuration of sample k have arrived.
+
+On the wall clock (``latency=True``) it also measures the two paths of the loop where they
+end, at the actuator: a command and a configuration carry the stamp of the state sample
+they were computed from, which is that sample's wall-clock due time, so arrival time minus
+stamp is the servo loop (``servo_loop_p50_us`` / ``_p99_us`` on /diagnostics) and the mode
+path (``mode_path_*``), over the last :data:`LATENCY_WINDOW` of each.
 """
+import time
+
 from his_msgs.msg import CircuitConfig, ServoCommand
 from his_ros import qos
 from his_ros.cdr import codec
 
 _COMMAND = codec(ServoCommand)
+#: values per latency series: 60 s of commands at 1 kHz
+LATENCY_WINDOW = 60_000
 
 
 class ActuationInput:
@@ -23,12 +33,17 @@ class ActuationInput:
         Counts ``actuation_*`` events on it.
     qos_name : {'lockstep', 'sensor'}
     command_topic, config_topic : str
+    latency : bool
+        Measure the servo loop and the mode path (module docstring; stamps must be the
+        wall-clock due times of the plant's samples).
     """
 
     def __init__(self, node, model, diagnostics=None, qos_name='lockstep',
-                 command_topic='/his/servo_command', config_topic='/his/circuit_config'):
+                 command_topic='/his/servo_command', config_topic='/his/circuit_config',
+                 latency=False):
         self.model = model
         self.diag = diagnostics
+        self.latency = bool(latency) and diagnostics is not None
         self.last_index = -1
         self.last_config_index = -1
         reader = qos.READER_PROFILES[qos_name]
@@ -47,7 +62,11 @@ class ActuationInput:
         self._on_command(msg)
 
     def _on_command(self, msg):
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = msg.header.stamp
+        if self.latency:
+            self.diag.record_latency((time.time_ns() - stamp.sec * 1_000_000_000
+                                      - stamp.nanosec) * 1e-9, 'servo_loop', LATENCY_WINDOW)
+        t = stamp.sec + stamp.nanosec * 1e-9
         ok = self.model.set_command(t, msg.sample_index, msg.enabled, msg.pressure, msg.force)
         if ok:
             self.last_index = max(self.last_index, msg.sample_index)
@@ -56,7 +75,11 @@ class ActuationInput:
                             f'(sample {msg.sample_index})')
 
     def _on_config(self, msg):
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = msg.header.stamp
+        if self.latency:
+            self.diag.record_latency((time.time_ns() - stamp.sec * 1_000_000_000
+                                      - stamp.nanosec) * 1e-9, 'mode_path', LATENCY_WINDOW)
+        t = stamp.sec + stamp.nanosec * 1e-9
         if not self.model.set_config(msg.config, t):
             if self.diag is not None:
                 self.diag.count('actuation_rejected', warn=f'CircuitConfig config '

@@ -179,10 +179,9 @@ class LocalPublisher:
         DDS if a reader outside the process is matched."""
         self.published += 1
         readers = self._bus.readers(self.topic_name)
-        if readers:
-            self._bus.deliver(readers, msg, self.msg_type)
+        data = self._bus.deliver(readers, msg, self.msg_type) if readers else None
         if self._always_dds or self._dds.get_subscription_count() > 0:
-            self._dds.publish(msg)
+            self._dds.publish(msg if data is None else data)   # serialised once
 
     def get_subscription_count(self):
         """Matched DDS readers plus the container's readers of the topic."""
@@ -279,7 +278,8 @@ class LocalBus:
 
     @staticmethod
     def deliver(readers, msg, msg_type):
-        """Give ``msg`` to each reader in the form it asked for (module docstring)."""
+        """Give ``msg`` to each reader in the form it asked for (module docstring); return
+        its CDR bytes if they were made (None otherwise)."""
         raw_in = isinstance(msg, (bytes, bytearray, memoryview))
         data = bytes(msg) if raw_in else None
         for sub in readers:
@@ -291,6 +291,7 @@ class LocalBus:
                 if data is None:
                     data = serialize_message(msg)
                 sub.deliver(deserialize_message(data, msg_type))
+        return data
 
     def topics(self):
         """``{topic: (n_local_writers, n_local_readers)}`` of the container."""

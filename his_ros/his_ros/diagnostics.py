@@ -61,12 +61,13 @@ class NodeDiagnostics:
             if prm.name == PERIOD_PARAM:   # range-checked by the spec's on-set callback
                 self._timer.timer_period_ns = round(float(prm.value) * 1e9)
 
-    def record_latency(self, seconds, key='latency'):
+    def record_latency(self, seconds, key='latency', window=5000):
         """Add one processing time (s) to the series ``key``; ``<key>_p50_us`` and
-        ``<key>_p99_us`` (over its last 5000) go out with every publication."""
+        ``<key>_p99_us`` (over its last ``window`` values, fixed by the first call) go out
+        with every publication."""
         series = self._times_us.get(key)
         if series is None:
-            series = self._times_us[key] = deque(maxlen=5000)
+            series = self._times_us[key] = deque(maxlen=window)
         series.append(seconds * 1e6)
 
     def percentile(self, key, q):
