@@ -185,6 +185,11 @@ def test_realtime_plant_counts_overruns_and_stale_commands(rt_bag):
     for key in ('overruns', 'actuation_stale', 'actuation_disabled', 'actuation_rejected'):
         assert int(values[key]) >= 0, key
     assert int(values['actuation_rejected']) == 0
+    # the loop measured where it ends (his_ros.actuation): arrival at the plant after the
+    # due time of the sample the command / configuration came from, never before it
+    for path in ('servo_loop', 'mode_path'):
+        p50, p99 = float(values[f'{path}_p50_us']), float(values[f'{path}_p99_us'])
+        assert 0 < p50 <= p99 < 60e6, (path, p50, p99)             # us
     assert values['_level'] != 2, values                    # not ERROR (WARN on overruns)
 
 
