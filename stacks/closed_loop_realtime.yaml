@@ -10,7 +10,9 @@
 # only once the control container reads /his/vehicle_state and publishes the command and
 # configuration it subscribes (seen from the plant, the container's readers of a topic
 # are one reader: min_subscribers 1, and /his/mode_energy never leaves the container), so
-# the bag holds the run from t = 0.
+# the bag holds the run from t = 0. The controller comes first in the container: a state
+# sample goes to its readers in the order they subscribed, so the command is computed
+# before the MEM and the recorder take their turn (every 10th state costs the MEM ~0.5 ms).
 # tests/integration/closed_loop/test_realtime_stack.py runs it.
 name: closed_loop_realtime
 parameters: ../config/closed_loop_realtime.yaml
@@ -22,6 +24,10 @@ nodes:
     param_overrides:
       lockstep.min_subscribers: 1
       lockstep.wait_topics: ['/his/servo_command', '/his/circuit_config']
+  - name: controller
+    container: control
+    package: his_controller_node
+    executable: hinf_controller_node
   - name: mem
     container: control
     package: his_mem_node
@@ -30,10 +36,6 @@ nodes:
     container: control
     package: his_controller_node
     executable: valve_supervisor_node
-  - name: controller
-    container: control
-    package: his_controller_node
-    executable: hinf_controller_node
   - name: recorder
     container: control
     package: his_ros
