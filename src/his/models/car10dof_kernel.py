@@ -19,8 +19,9 @@ Entry points (all arrays C-contiguous float64)::
 at t + h; when ``us`` is not NULL and ``xn`` is finite it also writes the derivative and
 aux at ``(xn, us)`` (the new sample). It returns 1 if ``xn`` is not finite, else 0.
 ``step_plan(plan, with_sample)`` is ``step`` with its fixed buffers in one array of
-addresses ``plan = [p, x, &h, u1, u2, u4, xn, dx, aux]`` and ``us = u4`` when
-``with_sample`` (one ctypes argument instead of ten).
+addresses ``plan = [p, x, &h, u1, u2, u4, xn, dx, aux, f_act, u_out]`` and ``us = u4``
+when ``with_sample`` (one ctypes argument instead of ten): it first writes ``f_act`` (4)
+into the f_act columns of u1, u2 and u4, and with the sample copies u4 to ``u_out`` (14).
 
 with ``u = [delta_sw, ax_demand, z_g(4), z_g_dot(4), f_act(4)]`` and
 ``aux = [fz_raw(4), fz(4), fx(4), fy(4), mz(4), alpha(4), kappa(4), ax, ay]``. ``U`` holds
@@ -249,11 +250,15 @@ int step(const double *p, const double *x, double h, const double *u1, const dou
     return rk4_step(p, x, h, u1, u2, u4, xn, us, dx, aux);
 }
 int step_plan(void *const *plan, int with_sample) {
-    return rk4_step((const double *)plan[0], (const double *)plan[1],
-                    *(const double *)plan[2], (const double *)plan[3],
-                    (const double *)plan[4], (const double *)plan[5], (double *)plan[6],
-                    with_sample ? (const double *)plan[5] : 0, (double *)plan[7],
-                    (double *)plan[8]);
+    const double *fa = (const double *)plan[9];
+    double *u1 = (double *)plan[3], *u2 = (double *)plan[4], *u4 = (double *)plan[5];
+    int i, bad;
+    for (i = 0; i < 4; i++) u1[10 + i] = u2[10 + i] = u4[10 + i] = fa[i];
+    bad = rk4_step((const double *)plan[0], (const double *)plan[1], *(const double *)plan[2],
+                   u1, u2, u4, (double *)plan[6], with_sample ? u4 : 0, (double *)plan[7],
+                   (double *)plan[8]);
+    if (with_sample) for (i = 0; i < 14; i++) ((double *)plan[10])[i] = u4[i];
+    return bad;
 }
 void eval_many(const double *p, long n, const double *X, const double *U, double *DX,
                double *AUX) {

@@ -163,16 +163,20 @@ class Car10DOFSim:
             if self._road_const is not None:
                 self._u[:, 2:6], self._u[:, 6:10] = self._road_const
             self._xb_addr, self._xs_addr = self._xb.ctypes.data, self._xs.ctypes.data
-            # the fused step's output: [x_new (24), x_dot (24), aux (30)] of the new sample
-            self._out = np.zeros(2 * car.n_states + kernel.N_AUX)
+            # the fused step's output: [x_new (24), x_dot (24), aux (30), inputs (14)] of
+            # the new sample
+            n = car.n_states
+            self._out = np.zeros(2 * n + kernel.N_AUX + kernel.N_U)
             self._out_addr = [self._out.ctypes.data + 8 * k
-                              for k in (0, car.n_states, 2 * car.n_states)]
+                              for k in (0, n, 2 * n, 2 * n + kernel.N_AUX)]
+            self._fa = np.zeros(4)       # f_act of the fused step (C writes it into rows)
             self._k_addr = [self._k[i].ctypes.data for i in range(4)]
             self._u_addr = [self._u[i].ctypes.data for i in range(4)]
             self._h = np.array([self.dt])
             ad, ob = self._u_addr, self._out_addr
             self._plan = np.array([self._p_addr, self._xb_addr, self._h.ctypes.data, ad[0],
-                                   ad[1], ad[3], ob[0], ob[1], ob[2]], dtype=np.uintp)
+                                   ad[1], ad[3], ob[0], ob[1], ob[2], self._fa.ctypes.data,
+                                   ob[3]], dtype=np.uintp)
             self._plan_addr = self._plan.ctypes.data
         self._inputs(0.0, self.x)    # validates road and driver at t = 0
 
@@ -278,7 +282,7 @@ class Car10DOFSim:
         h, t = self.dt, self.t
         t_new = (self.index + 1) * h     # self.t after the step: the last stage's time
         u = self._u
-        u[:, 10:14] = self._f_act
+        self._fa[:] = self._f_act       # the C step writes it into rows 0, 1 and 3
         self._fill_time(t, u[0])
         self._fill_time(t + 0.5 * h, u[1])   # stages 2 and 3 (the C step reads row 1 twice)
         self._fill_time(t_new, u[3])
@@ -290,21 +294,21 @@ class Car10DOFSim:
         self.x = xn
         self.index += 1
         if with_sample:
-            return self._kernel_sample(self._out.copy(), u[3].copy(), self.index, t_new)
+            return self._kernel_sample(self._out.copy(), self.index, t_new)
         return None
 
-    def _kernel_sample(self, out, row, index, t):
-        """The sample of the kernel's ``out = [x (24), x_dot (24), aux (30)]`` and the
-        inputs ``row`` (14,), both owned by the sample (its arrays are views of them)."""
-        n = self.car.n_states
-        x, aux = out[:n], out[2 * n:]
-        al, rl = aux.tolist(), row.tolist()
-        fr = al[0:4]
+    def _kernel_sample(self, out, index, t):
+        """The sample of the kernel's ``out = [x (24), x_dot (24), aux (30), inputs (14)]``,
+        owned by the sample (its arrays are views of it)."""
+        n, m = self.car.n_states, 2 * self.car.n_states
+        x = out[:n]
+        tail = out[m:].tolist()          # aux (30), then the inputs row (14)
+        fr, u = tail[0:4], m + kernel.N_AUX
         return Car10DOFSample._of(
-            index=index, t=t, x=x, x_dot=out[n:2 * n], q7=x[Q7], q7_dot=x[Q7_DOT],
-            z_g=row[2:6], z_g_dot=row[6:10], delta_sw=rl[0], ax_demand=rl[1],
-            fz=aux[4:8], lift_off=np.array([v <= 0.0 for v in fr]), ax=al[28], ay=al[29],
-            rcf=self.car.rcf_scalar(fr), f_act=self._f_act)
+            index=index, t=t, x=x, x_dot=out[n:m], q7=x[Q7], q7_dot=x[Q7_DOT],
+            z_g=out[u + 2:u + 6], z_g_dot=out[u + 6:u + 10], delta_sw=tail[30],
+            ax_demand=tail[31], fz=out[m + 4:m + 8], lift_off=np.array([v <= 0.0 for v in fr]),
+            ax=tail[28], ay=tail[29], rcf=self.car.rcf_scalar(fr), f_act=self._f_act)
 
     def advance(self, f_act=None):
         """Advance one RK4 step without building a sample (fast path)."""
