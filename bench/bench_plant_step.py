@@ -17,8 +17,10 @@ controller + recorder):
   pack.
 
 Each workload runs in a child process, once on this tree and once on a **baseline tree**
-exported with ``git archive`` (default: the merge base of HEAD with ``main``, i.e. the
-code before this branch's changes; ``--baseline none`` skips it), put first on
+exported with ``git archive`` (default: the merge base of HEAD with ``main``, the code
+before this branch's changes until the branch is merged; after that pass the revision,
+e.g. ``--baseline 3447384`` for the tree before issue 14's plant work;
+``--baseline none`` skips it), put first on
 PYTHONPATH (``src``, ``his_ros``, ``his_plant_node``). Children alternate (current,
 baseline, current, ...) so both see the same machine load. Each child builds a fresh
 plant / rule per repeat, warms up 100 samples, then times ``--samples`` samples with
