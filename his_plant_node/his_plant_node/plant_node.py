@@ -103,7 +103,7 @@ class PlantNode(HisNode):
             self.act = ActuationInput(self, ActuatorModel(
                 p['actuation.architecture'], p['actuation.hydraulics'], p['actuation.timeout_s'],
                 flow_limited=p['actuation.flow_limited']),
-                self.diag, 'lockstep' if self.lockstep else 'sensor', latency=not self.lockstep)
+                self.diag, 'lockstep' if self.lockstep else 'sensor')
             self.diag.set_value('actuation', p['actuation.architecture'])
         self.road = getattr(self.plant, 'sim', self.plant).road
         if road_type == 'rig_command' and scenario is None:
@@ -218,6 +218,8 @@ class PlantNode(HisNode):
             self.diag.set_value('start_wait_s', f'{time.monotonic() - self.created:.3f}')
         if not self.lockstep:
             self.t_base_ns = self.get_clock().now().nanoseconds
+            if self.act is not None:     # the loop's latencies from the first sample on
+                self.act.latency = True
         self.started = time.monotonic()
         self._status(RunStatus.RUNNING)
         self._publish(self.plant.sample())

@@ -35,7 +35,9 @@ class ActuationInput:
     command_topic, config_topic : str
     latency : bool
         Measure the servo loop and the mode path (module docstring; stamps must be the
-        wall-clock due times of the plant's samples).
+        wall-clock due times of the plant's samples; needs ``diagnostics``). The plant
+        sets it when its real-time run starts, so what arrives before sample 0 is not
+        counted.
     """
 
     def __init__(self, node, model, diagnostics=None, qos_name='lockstep',
@@ -43,7 +45,7 @@ class ActuationInput:
                  latency=False):
         self.model = model
         self.diag = diagnostics
-        self.latency = bool(latency) and diagnostics is not None
+        self.latency = bool(latency)
         self.last_index = -1
         self.last_config_index = -1
         reader = qos.READER_PROFILES[qos_name]
@@ -63,7 +65,7 @@ class ActuationInput:
 
     def _on_command(self, msg):
         stamp = msg.header.stamp
-        if self.latency:
+        if self.latency and self.diag is not None:
             self.diag.record_latency((time.time_ns() - stamp.sec * 1_000_000_000
                                       - stamp.nanosec) * 1e-9, 'servo_loop', LATENCY_WINDOW)
         t = stamp.sec + stamp.nanosec * 1e-9
@@ -76,7 +78,7 @@ class ActuationInput:
 
     def _on_config(self, msg):
         stamp = msg.header.stamp
-        if self.latency:
+        if self.latency and self.diag is not None:
             self.diag.record_latency((time.time_ns() - stamp.sec * 1_000_000_000
                                       - stamp.nanosec) * 1e-9, 'mode_path', LATENCY_WINDOW)
         t = stamp.sec + stamp.nanosec * 1e-9
