@@ -204,3 +204,58 @@ def test_measurement_csv(tmp_path):
                                    np.cos(t)}, metadata={'vehicle': 'suv_table3_2'})
     read_measurement_csv(src)                    # the base case reads
     _fuzz(tmp_path, read_measurement_csv, src, '.csv', SEED)
+
+
+def test_study_files(tmp_path):
+    """Sweep study files (``his sweep``; his.sweep.study.load_study), the shipped ones."""
+    from his.sweep.study import load_study
+    repo = Path(__file__).resolve().parents[2]
+    files = sorted((repo / 'studies').glob('*.yaml'))[:3]
+    if not files:
+        pytest.skip('no studies/*.yaml in this tree')
+    for i, src in enumerate(files):
+        load_study(src)                          # the base case loads
+        _fuzz(tmp_path, load_study, src, '.yaml', SEED + i)
+
+
+def _drop_record():
+    """A short bounce-like free decay (1.3 Hz, zeta 0.2) on two channels."""
+    from his.identify.records import DropRecord
+    t = np.arange(300) / 100.0
+    y = np.exp(-1.6 * t) * np.cos(8.2 * t)
+    return DropRecord(t, {'accel_vertical': y, 'pitch_rate': 0.05 * y,
+                          'deflection_1': 1e-3 * y},
+                      {}, {'free_from_s': 0.2, 'kind': 'bounce', 'device': 'none'})
+
+
+def test_drop_record_csv(tmp_path):
+    """Drop records (``his identify``; his.identify.records.load_record) from a CSV."""
+    from his.identify.records import load_record
+    src = tmp_path / 'src.csv'
+    _drop_record().to_csv(src)
+    load_record(src)                             # the base case loads
+    _fuzz(tmp_path, load_record, src, '.csv', SEED)
+
+
+def test_drop_record_bag(tmp_path):
+    """Drop records from a bag: damaged storage and garbled metadata.yaml."""
+    from his.identify.records import load_record
+    bag = tmp_path / 'bag'
+    try:
+        _drop_record().to_bag(bag)
+    except HisError as exc:      # message definitions need the built his_msgs (env.sh)
+        pytest.skip(str(exc))
+    load_record(bag)                             # the base case loads
+    storage = next(bag.glob('*.mcap'))
+    base, meta = storage.read_bytes(), (bag / 'metadata.yaml').read_bytes()
+    rng = random.Random(SEED + 1)
+
+    def load_bag(_path):
+        return load_record(bag)
+    for case in range(CASES):
+        if case % 4 == 3:                      # garbled metadata.yaml, intact storage
+            storage.write_bytes(base)
+            _check(load_bag, bag / 'metadata.yaml', mutate(meta, rng))
+            (bag / 'metadata.yaml').write_bytes(meta)
+        else:                                  # damaged storage file
+            _check(load_bag, storage, mutate(base, rng))

@@ -177,7 +177,9 @@ class BagReader:
             channel = index.channels[cid]
             schema = index.schemas.get(channel.schema_id)
             msgtype = normalize_msgtype(schema.name) if schema else ''
-            msgdef = schema.data.decode('utf-8') if schema else ''
+            # a damaged definition (not UTF-8) keeps its intact text, U+FFFD for the bad
+            # bytes: listing still works, and a damaged field fails in typestore() (BagError)
+            msgdef = schema.data.decode('utf-8', errors='replace') if schema else ''
             qos_yaml = channel.metadata.get('offered_qos_profiles', '')
             try:
                 qos = parse_qos(qos_yaml)

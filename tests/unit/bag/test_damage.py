@@ -150,6 +150,25 @@ def test_analyze_and_plot_work_on_the_intact_part(bag, tmp_path, capsys):
     assert any((tmp_path / 'figs').iterdir())
 
 
+def test_a_definition_that_is_not_utf8_is_a_bag_error_not_a_traceback(bag, capsys):
+    """Found by tests/fuzz/test_loaders.py::test_drop_record_bag: a flipped byte in an
+    embedded message definition (an MCAP schema record, outside the chunks) made it invalid
+    UTF-8, and BagReader raised UnicodeDecodeError at open. The topics are still listed, and
+    decoding the damaged type is a BagError naming it."""
+    storage = _storage(bag)
+    data = storage.read_bytes()
+    field = b'uint64 sample_index'
+    assert data.count(field) >= 1
+    storage.write_bytes(data.replace(field, b'uint64 \xffample_index'))
+    reader = BagReader(bag)
+    assert sorted(reader.topics) == ['/his/mode_energy', '/his/vehicle_state']
+    assert '\ufffd' in reader.topics['/his/vehicle_state'].msgdef
+    with pytest.raises(BagError, match='cannot be parsed'):
+        next(reader.decoded(['/his/vehicle_state']))
+    assert main(['bag', 'info', str(bag)]) == 0
+    assert '/his/vehicle_state' in capsys.readouterr().out
+
+
 def test_broken_record_frame_resumes_at_the_next_chunk(bag):
     """A flipped byte in a chunk's record length breaks the framing of a scanned file: the
     reader searches on for the next intact chunk instead of stopping there."""
