@@ -105,7 +105,9 @@ class StateEstimatorNode(HisNode):
                 self, self.diag, p['input_topic'], 'subscription'))
         self.posts = np.full(4, np.nan)
         if p['post_topic']:
-            self.create_subscription(RigCommand, p['post_topic'], self.on_posts, 10)
+            self.create_subscription(RigCommand, p['post_topic'], self.on_posts, 10,
+                                     event_callbacks=qos.mismatch_callbacks(
+                                         self, self.diag, p['post_topic'], 'subscription'))
         self.out = VehicleState()
         self.out.model_id = 'estimate'
         self.silent = False

@@ -104,8 +104,11 @@ class PlantNode(HisNode):
             self.diag.set_value('actuation', p['actuation.architecture'])
         self.road = getattr(self.plant, 'sim', self.plant).road
         if road_type == 'rig_command' and scenario is None:
-            self.create_subscription(RigCommand, p['road.rig_command_topic'], self.on_rig_command,
-                                     10)
+            self.create_subscription(
+                RigCommand, p['road.rig_command_topic'], self.on_rig_command, 10,
+                event_callbacks=qos.mismatch_callbacks(self, self.diag,
+                                                       p['road.rig_command_topic'],
+                                                       'subscription'))
         profile = qos.PROFILES['lockstep' if self.lockstep else 'sensor']
 
         def pub(msg_type, topic, profile):
@@ -115,7 +118,7 @@ class PlantNode(HisNode):
         self.meas_pub = pub(SuspensionMeasurement, p['measurement_topic'], profile)
         self.status_pub = pub(RunStatus, '/his/run_status', qos.STATUS)
         self.clock_pub = pub(Clock, '/clock', 10) if self.lockstep else None
-        self.barrier = AckBarrier(self, p['lockstep.participants'])
+        self.barrier = AckBarrier(self, p['lockstep.participants'], diagnostics=self.diag)
         self.fill_state = state_filler(self.plant)
         # raw CDR out (his_ros.cdr): records filled in place, packed once per sample
         self.state_codec, self.meas_codec = codec(VehicleState), codec(SuspensionMeasurement)

@@ -20,7 +20,8 @@ class ActuationInput:
     node : rclpy.node.Node
     model : ActuatorModel
     diagnostics : his_ros.diagnostics.NodeDiagnostics, optional
-        Counts ``actuation_*`` events on it.
+        Counts ``actuation_*`` events, QoS mismatches and lost messages of the two inputs
+        (:func:`his_ros.qos.mismatch_callbacks`) on it.
     qos_name : {'lockstep', 'sensor'}
     command_topic, config_topic : str
     """
@@ -32,9 +33,15 @@ class ActuationInput:
         self.last_index = -1
         self.last_config_index = -1
         reader = qos.READER_PROFILES[qos_name]
+
+        def events(topic):
+            return (None if diagnostics is None else
+                    qos.mismatch_callbacks(node, diagnostics, topic, 'subscription'))
         # the 1 kHz command stream as raw CDR (his_ros.cdr); a corrupt one is counted
-        qos.subscribe(node, ServoCommand, command_topic, self._on_raw_command, reader, raw=True)
-        qos.subscribe(node, CircuitConfig, config_topic, self._on_config, reader)
+        qos.subscribe(node, ServoCommand, command_topic, self._on_raw_command, reader, raw=True,
+                      event_callbacks=events(command_topic))
+        qos.subscribe(node, CircuitConfig, config_topic, self._on_config, reader,
+                      event_callbacks=events(config_topic))
 
     def _on_raw_command(self, data):
         try:

@@ -126,7 +126,8 @@ class BagPlayerNode(HisNode):
                                      f'sample_index field to acknowledge')
         self.clock_pub = (self.create_publisher(Clock, '/clock', 10)
                           if p['clock'] or self.lockstep else None)
-        self.barrier = AckBarrier(self, self.participants, enabled=self.lockstep)
+        self.barrier = AckBarrier(self, self.participants, enabled=self.lockstep,
+                                   diagnostics=self.diag)
         self.sim_clock = SimClock(p['clock_source'])
         self.exit_code = 0
         self.created = time.monotonic()

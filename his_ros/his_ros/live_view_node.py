@@ -39,6 +39,7 @@ from his.live.schemas import ros2msg_schema
 from his.live.server import CLIENT_FAULTS, LiveServer
 from his.mem import MODE_NAMES
 from his.params.vehicle import load_vehicle
+from his_ros import qos
 from his_ros.bag_player import message_class
 from his_ros.composition import HisNode
 from his_ros.diagnostics import NodeDiagnostics
@@ -173,8 +174,9 @@ class LiveViewNode(HisNode):
                 out = gate.offer(topic, data, time.monotonic_ns())
                 if out is not None and server.wanted(topic):
                     server.log(topic, out, self.get_clock().now().nanoseconds)
-        self.subs[topic] = self.create_subscription(cls, topic, on_message, RELAY_QOS,
-                                                    raw=True)
+        self.subs[topic] = self.create_subscription(
+            cls, topic, on_message, RELAY_QOS, raw=True,
+            event_callbacks=qos.mismatch_callbacks(self, self.diag, topic, 'subscription'))
         self.diag.set_value('topics', len(self.relayed_types))
         self.get_logger().info(f'{"relaying" if relay else "reading"} {topic} ({msgtype})')
 

@@ -58,14 +58,20 @@ class AckBarrier:
         Fully qualified node names; empty entries are ignored.
     enabled : bool
         False = no subscription, the barrier is always open.
+    diagnostics : his_ros.diagnostics.NodeDiagnostics, optional
+        Counts QoS mismatches and lost acknowledgements of the StepAck subscription
+        (:func:`his_ros.qos.mismatch_callbacks`).
     """
 
-    def __init__(self, node, participants, enabled=True):
+    def __init__(self, node, participants, enabled=True, diagnostics=None):
         self.node = node
         self.participants = {n for n in participants if n} if enabled else set()
         self.acked = {}
         if self.participants:
-            node.create_subscription(StepAck, ACK_TOPIC, self._on_ack, qos.ACK)
+            events = (None if diagnostics is None else
+                      qos.mismatch_callbacks(node, diagnostics, ACK_TOPIC, 'subscription'))
+            node.create_subscription(StepAck, ACK_TOPIC, self._on_ack, qos.ACK,
+                                     event_callbacks=events)
 
     def _on_ack(self, msg):
         if msg.sample_index >= self.acked.get(msg.node_name, -1):

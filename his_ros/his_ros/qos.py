@@ -67,7 +67,16 @@ def qos_to_dict(qos):
 
 
 def mismatch_callbacks(node, diagnostics, topic, kind):
-    """Event callbacks that turn an incompatible-QoS or -type event into a counted warning.
+    """Event callbacks that turn an incompatible-QoS or -type event, and (for a
+    subscription) a lost message, into a counted warning.
+
+    Every subscription and publisher of the stack's nodes passes these as
+    ``event_callbacks``. A subscription also counts the rmw ``message_lost`` event as
+    ``dropped_message_lost`` (warning naming the topic, throttled to one a second): a
+    sample the reader never got. Fast DDS raises it, for example, for a zero-length payload
+    on a reliable topic, which the reader never receives and which holds back every later
+    message until the writer's KEEP_LAST history has pushed it out (docs/rig-bridge.md,
+    "Lost input messages"); the event is its only trace at the reader.
 
     Parameters
     ----------
@@ -86,8 +95,17 @@ def mismatch_callbacks(node, diagnostics, topic, kind):
             f'{kind} on {topic}: a peer uses an incompatible message type '
             f'({event.total_count} total)'))
 
-    cls = PublisherEventCallbacks if kind == 'publisher' else SubscriptionEventCallbacks
-    return cls(incompatible_qos=on_qos, incompatible_type=on_type)
+    if kind == 'publisher':
+        return PublisherEventCallbacks(incompatible_qos=on_qos, incompatible_type=on_type)
+
+    def on_lost(event):
+        diagnostics.count('dropped_message_lost', n=event.total_count_change, warn=(
+            f'{topic}: {event.total_count_change} message(s) lost before this node could '
+            f'take them ({event.total_count} total; e.g. an empty or undeliverable payload: '
+            f'the reliable link stalled behind it)'))
+
+    return SubscriptionEventCallbacks(incompatible_qos=on_qos, incompatible_type=on_type,
+                                      message_lost=on_lost)
 
 
 class AdaptiveSubscription:

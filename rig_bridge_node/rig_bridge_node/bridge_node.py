@@ -144,7 +144,8 @@ class RigBridgeNode(HisNode):
         if p['config_topic']:
             self.create_subscription(CircuitConfig, p['config_topic'], self.on_config, 10,
                                      event_callbacks=self._input_events(p['config_topic']))
-        self.create_subscription(Bool, '/his/rig/estop', self.on_estop_topic, 10)
+        self.create_subscription(Bool, '/his/rig/estop', self.on_estop_topic, 10,
+                                 event_callbacks=self._input_events('/his/rig/estop'))
         self.create_service(SetBool, '~/estop', self.on_estop_srv)
         self.create_service(Trigger, '~/rearm', self.on_rearm_srv)
         self.meas, self.applied = SuspensionMeasurement(), RigCommand()
@@ -162,23 +163,9 @@ class RigBridgeNode(HisNode):
 
     # -- inputs ---------------------------------------------------------------------
     def _input_events(self, topic):
-        """QoS/type mismatch and lost-message events of an input subscription, counted.
-
-        A message the reader never gets (Fast DDS: a zero-length payload on a reliable
-        topic; the link holds back every later message until the writer's KEEP_LAST
-        history has pushed it out, docs/rig-bridge.md) surfaces only as the rmw
-        ``message_lost`` event, when it is given up: counted as ``dropped_message_lost``
-        with a warning naming the topic.
-        """
-        cbs = qos.mismatch_callbacks(self, self.diag, topic, 'subscription')
-
-        def on_lost(event):
-            self.diag.count('dropped_message_lost', n=event.total_count_change, warn=(
-                f'{topic}: {event.total_count_change} message(s) lost before this node '
-                f'could take them ({event.total_count} total; e.g. an empty or '
-                f'undeliverable payload: the reliable link stalled behind it)'))
-        cbs.message_lost = on_lost
-        return cbs
+        """QoS/type mismatch and lost-message events of an input subscription, counted
+        (:func:`his_ros.qos.mismatch_callbacks`, ``dropped_message_lost``)."""
+        return qos.mismatch_callbacks(self, self.diag, topic, 'subscription')
 
     def on_command(self, msg):
         rx = time.monotonic_ns()

@@ -51,7 +51,8 @@ class SimDriver(RigDriver):
     def on_activate(self, now_ns):
         self.sub = self.node.create_subscription(
             SuspensionMeasurement, self.config['measurement_topic'], self._on_measurement,
-            qos.READER_PROFILES[self.config['qos']])
+            qos.READER_PROFILES[self.config['qos']], event_callbacks=qos.mismatch_callbacks(
+                self.node, self.node.diag, self.config['measurement_topic'], 'subscription'))
 
     def _on_measurement(self, msg):
         rx = time.monotonic_ns()

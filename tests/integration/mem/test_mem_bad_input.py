@@ -1,4 +1,5 @@
-"""mem_node under bad input: NaN/Inf, stale and out-of-order stamps, corrupt CDR, QoS mismatch.
+"""mem_node under bad input: NaN/Inf, stale and out-of-order stamps, corrupt CDR, QoS mismatch,
+a zero-length payload (a lost message).
 
 Each bad message must be dropped and counted on /diagnostics, the node must keep running,
 and the next good message must give exactly the offline MEM result.
@@ -10,7 +11,13 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from rclpy.serialization import serialize_message
 from stackutil import STARTUP_S, spin_until, start_node, stop_node, vehicle_state
 
@@ -90,3 +97,60 @@ def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
     code, log = stop_node(mem_process)
     print(log[-3000:])
     assert code == 0, log[-3000:]
+
+
+def test_empty_payload_is_counted_and_the_link_recovers(mem_process):
+    """Issue 13, 12, on mem_node (the rig bridge's case is in
+    tests/integration/rig_bridge/test_rig_bridge_control.py): a zero-length payload on
+    /his/vehicle_state, mem reading it with the lock-step reliable QoS. Fast DDS never
+    delivers it and the reliable link stalls behind it until the writer's history
+    (KEEP_LAST 10, volatile, here) has pushed it out; then the reader gives it up, the rmw
+    ``message_lost`` event fires and :func:`his_ros.qos.mismatch_callbacks` counts it as
+    ``dropped_message_lost``, and the held-back states arrive."""
+    rclpy.init()
+    node = rclpy.create_node('lost_message_tester')
+    try:
+        writer = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE,
+                            history=HistoryPolicy.KEEP_LAST, depth=10)
+        pub = node.create_publisher(VehicleState, '/his/vehicle_state', writer)
+        got, diag = {}, {}
+        node.create_subscription(ModeEnergy, '/his/mode_energy',
+                                 lambda m: got.__setitem__(m.sample_index, m), qos.LOCKSTEP_READER)
+
+        def on_diag(arr):
+            for st in arr.status:
+                if st.name == '/mem_bad':
+                    diag.update({kv.key: kv.value for kv in st.values})
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0
+                          and node.count_publishers('/his/mode_energy') > 0, STARTUP_S), \
+            'mem_node did not match /his/vehicle_state and /his/mode_energy'
+        rng = np.random.default_rng(11)
+        now = node.get_clock().now().nanoseconds
+
+        def send(k):
+            pub.publish(vehicle_state(k, now + k * 1_000_000, rng))
+            spin_until(node, lambda: False, 0.02)
+        send(0)
+        assert spin_until(node, lambda: 0 in got, 30), 'no output for the first state'
+        pub.publish(b'')
+        for k in range(1, 6):                           # fewer than the writer's depth
+            send(k)
+        spin_until(node, lambda: False, 1.0)
+        assert sorted(got) == [0], sorted(got)          # the link is stalled
+        assert spin_until(node, lambda: 'published' in diag, 5), diag
+        assert int(diag.get('dropped_message_lost', 0)) == 0
+        for k in range(6, 13):                          # 12 after it: it leaves the history
+            send(k)
+        assert spin_until(node, lambda: 12 in got, 30), sorted(got)
+        assert sorted(got) == list(range(13))           # nothing else lost
+        assert spin_until(node, lambda: diag.get('dropped_message_lost') == '1', 10), diag
+        assert mem_process.poll() is None, 'mem_node died'
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    code, log = stop_node(mem_process)
+    assert code == 0, log[-3000:]
+    assert 'Traceback' not in log, log[-3000:]
+    assert '/his/vehicle_state: 1 message(s) lost' in log, log[-3000:]
