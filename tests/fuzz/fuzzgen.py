@@ -52,3 +52,47 @@ def payload(cls, rng, k):
             raw[rng.randrange(len(raw))] = rng.getrandbits(8)
         return bytes(raw)
     return bytes(rng.getrandbits(8) for _ in range(rng.randrange(4, 200)))
+
+
+def wait_matched(node, pubs, procs, ready=lambda: True, timeout=150):
+    """Spin ``node`` until every publisher of ``pubs`` ({topic: publisher}) has a
+    subscriber and ``ready()`` holds (node start-up on a loaded machine); asserts it, and
+    fails at once when a process of ``procs`` (from stackutil.start_node) has exited."""
+    import rclpy
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not (ready() and all(
+            p.get_subscription_count() for p in pubs.values())):
+        for proc in procs:
+            assert proc.poll() is None, f'{proc.args[0]} exited: {proc.log.read_text()[-3000:]}'
+        rclpy.spin_once(node, timeout_sec=0.1)
+    assert all(p.get_subscription_count() for p in pubs.values()), \
+        {t: p.get_subscription_count() for t, p in pubs.items()}
+    assert ready(), 'the node under test never got ready'
+
+
+def publish_fuzz(node, pubs, inputs, rng, messages, period_s=0.002, make=None):
+    """Publish ``messages`` seeded :func:`payload` s, each on a random topic of ``inputs``
+    ({topic: message class}), spinning ``node`` ``period_s`` between them; ``make(topic,
+    rng, k)`` may return the payload instead (None: use :func:`payload`). Returns the count
+    the tester's rmw refused to publish (raw bytes without a valid CDR encapsulation raise
+    RCLError in the publisher)."""
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+    refused = 0
+    for k in range(messages):
+        topic = rng.choice(list(inputs))
+        msg = make(topic, rng, k) if make is not None else None
+        try:
+            pubs[topic].publish(payload(inputs[topic], rng, k) if msg is None else msg)
+        except RCLError:
+            refused += 1
+        rclpy.spin_once(node, timeout_sec=period_s)
+    return refused
+
+
+def spin_for(node, seconds):
+    """Spin ``node`` for ``seconds`` (s)."""
+    import rclpy
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)

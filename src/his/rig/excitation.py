@@ -435,17 +435,40 @@ class LiveCommandRoad:
     For a simulated rig: a plant node subscribed to the bridge's sim command topic calls
     :meth:`set` on each command; ``road(t)`` returns the newest ``(z (4,), z_dot (4,))``
     (zero-order hold; t is ignored). ``end_time()`` is None.
+
+    Parameters
+    ----------
+    limits : RigLimits, optional
+        The simulated rig's stroke and velocity; default thesis Table 6.2 (+-76 mm,
+        0.4 m/s), the most a rig bridge sends (its ``limits.*`` cannot exceed them).
     """
 
-    def __init__(self):
+    def __init__(self, limits=None):
+        self.limits = RigLimits() if limits is None else limits
         self.z, self.z_dot = np.zeros(N_POSTS), np.zeros(N_POSTS)
 
     def set(self, position, velocity=None):
+        """Hold new set-points: ``position`` (4,) [m], ``velocity`` (4,) [m/s] (None: zero).
+
+        Raises
+        ------
+        ParameterError
+            Wrong sizes, NaN/Inf, or a value beyond the rig's stroke or velocity
+            (``limits``, 1e-9 relative slack): a finite but absurd set-point (8.6 m, 1e154
+            m) is no rig's and would drive the 10-DOF car off its validity (negative
+            forward speed, a non-finite state: the plant stops) before any output check.
+        """
         z = np.asarray(position, dtype=float)
         zd = np.zeros(N_POSTS) if velocity is None else np.asarray(velocity, dtype=float)
         if z.shape != (N_POSTS,) or zd.shape != (N_POSTS,) or not (
                 np.isfinite(z).all() and np.isfinite(zd).all()):
             raise ParameterError(f'rig post set-points must be 4 finite values, got {z!r}')
+        x_max = self.limits.displacement_m * (1 + 1e-9)
+        v_max = self.limits.velocity_mps * (1 + 1e-9)
+        if np.abs(z).max() > x_max or np.abs(zd).max() > v_max:
+            raise ParameterError(
+                f'rig post set-points beyond the rig: position {z!r} m (stroke +-{x_max:g}), '
+                f'velocity {zd!r} m/s (+-{v_max:g})')
         self.z, self.z_dot = z, zd
 
     def __call__(self, t):

@@ -210,3 +210,24 @@ def test_road_from_config_follows_the_his_road_profile():
         ex.excitation_from_config(big, model=model)
     exc, warn = ex.excitation_from_config(dict(big, fit='scale'), model=model)
     assert 'scaled' in warn
+
+
+def test_live_command_road_rejects_set_points_beyond_the_rig():
+    """Found by tests/fuzz/test_plant_node.py: finite but absurd RigCommand set-points
+    (8.6 m, 44 m) were held, and the 10-DOF car under them left its validity (forward speed
+    negative, then a non-finite state) and plant_node exited 2. A set-point beyond the
+    Table 6.2 stroke (76 mm) or velocity (0.4 m/s) is now rejected before the dynamics,
+    and the last good one stays held."""
+    road = ex.LiveCommandRoad()
+    good = [0.076, -0.076, 0.0, 0.01]
+    road.set(good, [0.4, -0.4, 0.0, 0.0])                  # at the limits: accepted
+    for z, zd in (([8.56, 0, 0, 0], None), ([0, 0, 0, 1e154], None),
+                  ([0, 0, 0, 0], [0, 0, 49.7, 0]), ([0.0761, 0, 0, 0], None)):
+        with pytest.raises(ParameterError, match='beyond the rig'):
+            road.set(z, zd)
+    z, zd = road(0.0)
+    np.testing.assert_array_equal(z, good)
+    np.testing.assert_array_equal(zd, [0.4, -0.4, 0.0, 0.0])
+    narrow = ex.LiveCommandRoad(RigLimits(displacement_m=0.05))
+    with pytest.raises(ParameterError, match='beyond the rig'):
+        narrow.set([0.06, 0, 0, 0])
