@@ -83,6 +83,12 @@ class Codec:
         self._structs = {}
         self._pack, self._string_lengths = self._generate()
         self._index_at = self._index_offset()
+        # positions of the string bytes in the flat tuple of the payload's Struct
+        self._string_slots, i = [], 0
+        for _, kind, _, count in self.leaves:
+            if kind == 'string':
+                self._string_slots.append(i + 1)
+            i += 2 if kind == 'string' else count
 
     # -- layout ---------------------------------------------------------------------------
     def _struct(self, lengths):
@@ -198,6 +204,31 @@ class Codec:
             raise ValueError(f'{self.cls.__name__}: {exc} ({len(data)} bytes)') from None
         return self._build(flat)
 
+    def check(self, data):
+        """Raise what :meth:`unpack` raises for ``data``, without building the record (a
+        third of its cost): the payload is one of this type that any CDR reader decodes.
+        The encapsulation options (bytes 2-3), which Fast DDS and rosbags ignore, are not
+        checked.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`unpack`.
+        """
+        if data[:2] != CDR_LE[:2]:
+            raise ValueError(f'{self.cls.__name__}: encapsulation {bytes(data[:2]).hex()} is '
+                             f'not plain CDR little endian ({CDR_LE[:2].hex()})')
+        lengths = self._string_lengths(data)
+        try:
+            flat = self._struct(lengths).unpack_from(data, 4)
+        except struct.error as exc:
+            raise ValueError(f'{self.cls.__name__}: {exc} ({len(data)} bytes)') from None
+        for i in self._string_slots:
+            raw = flat[i]
+            if raw[-1:] != b'\0':
+                raise ValueError(f'{self.cls.__name__}: a string without NUL')
+            raw[:-1].decode()                     # UnicodeDecodeError is a ValueError
+
     def _build(self, flat):
         root, i = SimpleNamespace(), 0
         for p, kind, prim, count in self.leaves:
@@ -277,3 +308,4 @@ def codec(cls):
     if c is None:
         c = _CODECS[cls] = Codec(cls)
     return c
+

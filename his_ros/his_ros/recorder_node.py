@@ -21,6 +21,13 @@ one is a gap (``gaps``, ``gap_samples <topic>`` missing, ``last_gap <topic>`` on
 /diagnostics, with a warning),
 so a network partition between the plant and this host is a counted gap in the run's
 diagnostics and its bag, never a silent one (docs/deployment.md).
+
+With ``check_payloads`` (default) a payload is written only if it decodes as its topic's
+type (:func:`his_ros.payload.payload_check`, a structural check of the CDR without decoding:
+about 10 us for VehicleState); a corrupt one (cut, random bytes, a string that is not UTF-8)
+is counted as ``dropped_corrupt`` with a warning naming the topic and left out, so every
+message of the bag decodes. A ``gap_topics`` or ``lockstep_ack_topic`` payload that fails
+rclpy's decode is dropped the same way, whatever ``check_payloads`` says.
 """
 
 import importlib
@@ -38,6 +45,7 @@ from his_ros.composition import HisNode
 from his_ros.diagnostics import NodeDiagnostics, diagnostics_param
 from his_ros.lockstep import StepAcker
 from his_ros.params import Param, declare
+from his_ros.payload import payload_check
 from his_ros.runner import executor_param, realtime_params, run
 
 SPECS = (
@@ -66,6 +74,9 @@ SPECS = (
           "each message of this topic (its type must have a sample_index field); '' = never"),
     Param('gap_topics', [''], 'str[]', 'count sample_index gaps of these topics on '
           '/diagnostics (their types must have a sample_index field)'),
+    Param('check_payloads', True, bool, 'write only payloads that decode as the topic type '
+          '(a corrupt one is counted as dropped_corrupt and not written); false = write every '
+          'payload as received, unchecked'),
     Param('drain_timeout_s', 10.0, float, 'on stop, close after this long at most (s)',
           min=0.0, max=600.0),
     *realtime_params(),
@@ -161,17 +172,26 @@ class RecorderNode(HisNode):
 
         acking = topic == self.ack_topic
         gaps = topic in self.p['gap_topics']
+        check = payload_check(cls) if self.p['check_payloads'] else None
 
         def on_message(data, topic=topic):
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
             self.last_message = time.monotonic()
+            msg = None
+            try:
+                if check is not None:
+                    check(data)
+                if acking or gaps:
+                    msg = deserialize_message(data, cls)
+            except Exception as exc:  # noqa: BLE001 - rclpy raises RMWError and others
+                return self.diag.count('dropped_corrupt', warn=(
+                    f'{topic}: a payload of {len(data)} bytes does not decode as {msgtype} '
+                    f'({exc}); not recorded'))
+            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
             self.diag.count('recorded')
-            if acking or gaps:
-                msg = deserialize_message(data, cls)
-                if acking:
-                    self.acker.ack(msg.header, msg.sample_index)
-                if gaps:
-                    self._gap(topic, int(msg.sample_index))
+            if acking:
+                self.acker.ack(msg.header, msg.sample_index)
+            if gaps:
+                self._gap(topic, int(msg.sample_index))
         reader = self._reader_qos(topic)
         self.diag.set_value(f'durability {topic}', reader.durability.name.lower())
         self.subs[topic] = self.create_subscription(
