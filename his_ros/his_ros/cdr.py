@@ -36,6 +36,8 @@ _PRIM = {'double': ('d', 8, np.float64), 'float': ('f', 4, np.float32),
          'int8': ('b', 1, np.int8), 'uint8': ('B', 1, np.uint8), 'octet': ('B', 1, np.uint8),
          'char': ('B', 1, np.uint8), 'byte': ('B', 1, np.uint8),
          'boolean': ('?', 1, np.bool_)}
+#: primitive type -> size in bytes (its CDR alignment is min(size, 8))
+PRIMITIVE_SIZES = {kind: v[1] for kind, v in _PRIM.items()}
 _ARRAY = re.compile(r'^([a-z0-9]+)\[(\d+)\]$')
 #: encapsulation header of plain CDR, little endian (rmw_fastrtps)
 CDR_LE = b'\x00\x01\x00\x00'

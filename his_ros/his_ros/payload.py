@@ -17,7 +17,7 @@ import importlib
 import re
 import struct
 
-from his_ros.cdr import _PRIM, CDR_LE, codec
+from his_ros.cdr import CDR_LE, PRIMITIVE_SIZES, codec
 
 _U32 = struct.Struct('<I').unpack_from
 _SEQ = re.compile(r'^sequence<([^,>]+)(?:, *\d+)?>$')
@@ -33,8 +33,8 @@ def _cls(name):
 
 def _element(kind):
     """('prim', size) | ('str', None) | ('msg', plan) of one element type."""
-    if kind in _PRIM:
-        return ('prim', _PRIM[kind][1])
+    if kind in PRIMITIVE_SIZES:
+        return ('prim', PRIMITIVE_SIZES[kind])
     if _BOUNDED_STR.match(kind):
         return ('str', None)
     if '/' in kind:
