@@ -5,8 +5,11 @@ A stand-in for foxglove_bridge (a C++ node the PyPI wheels lack), on the foxglov
 best effort with a depth of 1 and relayed as the raw CDR bytes received, never decoded,
 on a ``cdr`` channel with its ``ros2msg`` schema (:mod:`his.live.schemas`). Each topic goes
 out at most at ``rate_hz``, its latest sample (:mod:`his.live.relay`); a superseded sample
-is dropped and counted. The node is no lock-step participant and its readers are best
-effort, so no publisher ever waits for it.
+is dropped and counted. A sample that goes out is first checked to decode as its type
+(:func:`his_ros.payload.payload_check`, about 10 us, at ``rate_hz`` at most): a corrupt
+payload (cut, random bytes, a string that is not UTF-8) is counted as ``dropped_corrupt``
+and not sent, so a client can decode everything it gets. The node is no lock-step
+participant and its readers are best effort, so no publisher ever waits for it.
 
 Derived topics in Foxglove's schemas (:mod:`his.live.scene`): ``/his/live/scene``
 (SceneUpdate: body, wheels, tyre-load arrows, mode and valve text) and
@@ -17,6 +20,7 @@ mode energy and circuit configuration (these are decoded, at that rate only).
 outbox overflowed, invalid client messages; WARN when they move) and the URL served.
 """
 
+import math
 import time
 
 import numpy as np
@@ -39,11 +43,13 @@ from his.live.schemas import ros2msg_schema
 from his.live.server import CLIENT_FAULTS, LiveServer
 from his.mem import MODE_NAMES
 from his.params.vehicle import load_vehicle
+from his.ranges import FORCE_N, RATIO, check_state, within
 from his_ros import qos
 from his_ros.bag_player import message_class
 from his_ros.composition import HisNode
 from his_ros.diagnostics import NodeDiagnostics
 from his_ros.params import Param, declare, group
+from his_ros.payload import payload_check
 from his_ros.runner import executor_param, run
 
 SPECS = (
@@ -112,6 +118,7 @@ class LiveViewNode(HisNode):
                 raise ParameterError(f'live_view: port_file {p["port_file"]!r}: {exc}') from None
         self.diag.set_value('url', self.url)
         self.subs, self.relayed_types, self.skipped = {}, {}, set()
+        self.checks = {}                 # relayed topic -> payload_check of its type
         self.sources = {self.scene[k]: k for k in ('state_topic', 'mode_topic', 'config_topic')}
         self.latest = {}
         self.scene_seen = None
@@ -164,6 +171,7 @@ class LiveViewNode(HisNode):
         if relay:
             self.server.add_ros2_channel(topic, schema)
             self.relayed_types[topic] = msgtype
+            self.checks[topic] = payload_check(cls)
         source = topic in self.sources
         gate, server, latest = self.gate, self.server, self.latest
 
@@ -173,18 +181,28 @@ class LiveViewNode(HisNode):
             if relay:
                 out = gate.offer(topic, data, time.monotonic_ns())
                 if out is not None and server.wanted(topic):
-                    server.log(topic, out, self.get_clock().now().nanoseconds)
+                    self._send(topic, out, self.get_clock().now().nanoseconds)
         self.subs[topic] = self.create_subscription(
             cls, topic, on_message, RELAY_QOS, raw=True,
             event_callbacks=qos.mismatch_callbacks(self, self.diag, topic, 'subscription'))
         self.diag.set_value('topics', len(self.relayed_types))
         self.get_logger().info(f'{"relaying" if relay else "reading"} {topic} ({msgtype})')
 
+    def _send(self, topic, data, now_ns):
+        """Send a relayed sample to the clients unless it does not decode as its type."""
+        try:
+            self.checks[topic](data)
+        except ValueError as exc:
+            return self.diag.count('dropped_corrupt', warn=(
+                f'{topic}: a payload of {len(data)} bytes does not decode as '
+                f'{self.relayed_types[topic]} ({exc}); not relayed'))
+        self.server.log(topic, data, now_ns)
+
     def _flush(self):
         now_ns, mono = self.get_clock().now().nanoseconds, time.monotonic_ns()
         for topic, data in self.gate.due(mono):
             if self.server.wanted(topic):
-                self.server.log(topic, data, now_ns)
+                self._send(topic, data, now_ns)
         if self.geometry is not None:
             self._publish_scene(now_ns, mono)
 
@@ -229,13 +247,17 @@ class LiveViewNode(HisNode):
         if state is None:
             return None
         q, z_g = np.asarray(state.q, float), np.asarray(state.z_g, float)
-        if q.shape != (7,) or z_g.shape != (4,) or not (np.isfinite(q).all()
-                                                        and np.isfinite(z_g).all()):
-            self.diag.count('dropped_invalid_state', warn=(
-                f'{self.scene["state_topic"]}: sample {state.sample_index} has a wrong-size '
-                f'or non-finite q/z_g; not drawn'))
-            return None
+        q_dot, z_g_dot = np.asarray(state.q_dot, float), np.asarray(state.z_g_dot, float)
         loads = np.asarray(state.tyre_normal_load, float) if state.has_planar else None
+        # physical ranges (his.ranges), not only isfinite: a finite but absurd state or load
+        # (1e300) gives non-finite poses and arrows
+        if q.shape != (7,) or z_g.shape != (4,) or q_dot.shape != (7,) or \
+                z_g_dot.shape != (4,) or check_state(np.r_[q, q_dot], z_g, z_g_dot) or (
+                    loads is not None and not within(loads, FORCE_N).all()):
+            self.diag.count('dropped_invalid_state', warn=(
+                f'{self.scene["state_topic"]}: sample {state.sample_index} has a wrong-size, '
+                f'non-finite or out-of-range state or tyre load; not drawn'))
+            return None
         snap = CarSnapshot(stamp_ns=state.header.stamp.sec * 1_000_000_000
                            + state.header.stamp.nanosec, sample_index=int(state.sample_index),
                            q=q, z_g=z_g, tyre_load=loads)
@@ -243,7 +265,8 @@ class LiveViewNode(HisNode):
         if mode is not None:
             dom = int(mode.dominant_mode)
             snap.dominant_mode = MODE_NAMES[dom] if dom < len(MODE_NAMES) else 'none'
-            snap.dominant_ratio = float(mode.ratio[dom]) if dom < len(mode.ratio) else None
+            ratio = float(mode.ratio[dom]) if dom < len(mode.ratio) else math.nan
+            snap.dominant_ratio = ratio if within(ratio, RATIO) else None   # no 'nan' text
             snap.energy_class = ('vibration', 'vib_motion', 'ext_motion',
                                  '?')[min(int(mode.energy_class), 3)]
         config = self._decode('config_topic', 'CircuitConfig')
