@@ -37,6 +37,8 @@ _PRIM = {'double': ('d', 8, np.float64), 'float': ('f', 4, np.float32),
          'int8': ('b', 1, np.int8), 'uint8': ('B', 1, np.uint8), 'octet': ('B', 1, np.uint8),
          'char': ('B', 1, np.uint8), 'byte': ('B', 1, np.uint8),
          'boolean': ('?', 1, np.bool_)}
+#: primitive type -> size in bytes (its CDR alignment is min(size, 8))
+PRIMITIVE_SIZES = {kind: v[1] for kind, v in _PRIM.items()}
 _ARRAY = re.compile(r'^([a-z0-9]+)\[(\d+)\]$')
 #: encapsulation header of plain CDR, little endian (rmw_fastrtps)
 CDR_LE = b'\x00\x01\x00\x00'
@@ -91,6 +93,12 @@ class Codec:
         self._pack, self._string_lengths = self._generate()
         self._build = self._generate_build()
         self._index_at = self._index_offset()
+        # positions of the string bytes in the flat tuple of the payload's Struct
+        self._string_slots, i = [], 0
+        for _, kind, _, count in self.leaves:
+            if kind == 'string':
+                self._string_slots.append(i + 1)
+            i += 2 if kind == 'string' else count
 
     # -- layout ---------------------------------------------------------------------------
     def _struct(self, lengths):
@@ -206,6 +214,31 @@ class Codec:
             raise ValueError(f'{self.cls.__name__}: {exc} ({len(data)} bytes)') from None
         return self._build(flat)
 
+    def check(self, data):
+        """Raise what :meth:`unpack` raises for ``data``, without building the record (a
+        third of its cost): the payload is one of this type that any CDR reader decodes.
+        The encapsulation options (bytes 2-3), which Fast DDS and rosbags ignore, are not
+        checked.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`unpack`.
+        """
+        if data[:2] != CDR_LE[:2]:
+            raise ValueError(f'{self.cls.__name__}: encapsulation {bytes(data[:2]).hex()} is '
+                             f'not plain CDR little endian ({CDR_LE[:2].hex()})')
+        lengths = self._string_lengths(data)
+        try:
+            flat = self._struct(lengths).unpack_from(data, 4)
+        except struct.error as exc:
+            raise ValueError(f'{self.cls.__name__}: {exc} ({len(data)} bytes)') from None
+        for i in self._string_slots:
+            raw = flat[i]
+            if raw[-1:] != b'\0':
+                raise ValueError(f'{self.cls.__name__}: a string without NUL')
+            raw[:-1].decode()                     # UnicodeDecodeError is a ValueError
+
     def _generate_build(self):
         """Compile ``build(flat) -> record`` for this type: the flat tuple of the Struct's
         unpack to the SimpleNamespace tree, straight-line (one nested constructor call),
@@ -296,3 +329,4 @@ def codec(cls):
     if c is None:
         c = _CODECS[cls] = Codec(cls)
     return c
+
