@@ -204,15 +204,19 @@ class Codec:
             Wrong encapsulation, a payload too short for the type, a string without its
             NUL or not UTF-8.
         """
-        if data[:4] != CDR_LE:
-            raise ValueError(f'{self.cls.__name__}: encapsulation {bytes(data[:4]).hex()} is '
-                             f'not plain CDR little endian ({CDR_LE.hex()})')
+        return self._build(self._flat(data, 4))
+
+    def _flat(self, data, head):
+        """The Struct's flat tuple of ``data``, whose first ``head`` bytes must be the CDR
+        little-endian encapsulation (4: with its options, 2: the representation only)."""
+        if data[:head] != CDR_LE[:head]:
+            raise ValueError(f'{self.cls.__name__}: encapsulation {bytes(data[:head]).hex()} '
+                             f'is not plain CDR little endian ({CDR_LE[:head].hex()})')
         lengths = self._string_lengths(data)
         try:
-            flat = self._struct(lengths).unpack_from(data, 4)
+            return self._struct(lengths).unpack_from(data, 4)
         except struct.error as exc:
             raise ValueError(f'{self.cls.__name__}: {exc} ({len(data)} bytes)') from None
-        return self._build(flat)
 
     def check(self, data):
         """Raise what :meth:`unpack` raises for ``data``, without building the record (a
@@ -225,14 +229,7 @@ class Codec:
         ValueError
             As :meth:`unpack`.
         """
-        if data[:2] != CDR_LE[:2]:
-            raise ValueError(f'{self.cls.__name__}: encapsulation {bytes(data[:2]).hex()} is '
-                             f'not plain CDR little endian ({CDR_LE[:2].hex()})')
-        lengths = self._string_lengths(data)
-        try:
-            flat = self._struct(lengths).unpack_from(data, 4)
-        except struct.error as exc:
-            raise ValueError(f'{self.cls.__name__}: {exc} ({len(data)} bytes)') from None
+        flat = self._flat(data, 2)
         for i in self._string_slots:
             raw = flat[i]
             if raw[-1:] != b'\0':

@@ -201,37 +201,16 @@ void deriv(const double *p, const double *x, const double *u, double *dx, double
         aux[28] = ax; aux[29] = ay;
     }
 }
-int run(const double *p, const double *x0, long n, double h, const double *U, double *X,
-        double *AUX) {
-    double k1[24], k2[24], k3[24], k4[24], xs[24];
-    long k; int i;
-    for (i = 0; i < 24; i++) X[i] = x0[i];
-    for (k = 0; k < n; k++) {
-        const double *x = X + 24 * k, *u1 = U + 14 * (2 * k), *u2 = u1 + 14, *u4 = u1 + 28;
-        double *xn = X + 24 * (k + 1);
-        deriv(p, x, u1, k1, AUX + 30 * k);
-        for (i = 0; i < 24; i++) xs[i] = x[i] + 0.5 * h * k1[i];
-        deriv(p, xs, u2, k2, 0);
-        for (i = 0; i < 24; i++) xs[i] = x[i] + 0.5 * h * k2[i];
-        deriv(p, xs, u2, k3, 0);
-        for (i = 0; i < 24; i++) xs[i] = x[i] + h * k3[i];
-        deriv(p, xs, u4, k4, 0);
-        for (i = 0; i < 24; i++) {
-            xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-            if (!isfinite(xn[i])) return (int)(k + 1);
-        }
-    }
-    deriv(p, X + 24 * n, U + 14 * (2 * n), k1, AUX + 30 * n);
-    return 0;
-}
-/* static: a call from step_plan must not bind (through the PLT) to another library's
-   exported "step" */
+/* One RK4 step from x (inputs u1 at t, u2 at t + h/2, u4 at t + h) into xn; returns 1 if
+   xn is not finite. aux1: the aux of the first stage (or 0); us: the inputs of the new
+   sample, whose derivative and aux go to dx, aux (or 0). static: a call from step_plan
+   must not bind (through the PLT) to another library's exported "step". */
 static int rk4_step(const double *p, const double *x, double h, const double *u1,
                     const double *u2, const double *u4, double *xn, const double *us,
-                    double *dx, double *aux) {
+                    double *dx, double *aux, double *aux1) {
     double k1[24], k2[24], k3[24], k4[24], xs[24];
     int i, bad = 0;
-    deriv(p, x, u1, k1, 0);
+    deriv(p, x, u1, k1, aux1);
     for (i = 0; i < 24; i++) xs[i] = x[i] + 0.5 * h * k1[i];
     deriv(p, xs, u2, k2, 0);
     for (i = 0; i < 24; i++) xs[i] = x[i] + 0.5 * h * k2[i];
@@ -245,9 +224,22 @@ static int rk4_step(const double *p, const double *x, double h, const double *u1
     if (us && !bad) deriv(p, xn, us, dx, aux);
     return bad;
 }
+int run(const double *p, const double *x0, long n, double h, const double *U, double *X,
+        double *AUX) {
+    double k1[24];
+    long k; int i;
+    for (i = 0; i < 24; i++) X[i] = x0[i];
+    for (k = 0; k < n; k++) {
+        const double *u1 = U + 14 * (2 * k);
+        if (rk4_step(p, X + 24 * k, h, u1, u1 + 14, u1 + 28, X + 24 * (k + 1), 0, 0, 0,
+                     AUX + 30 * k)) return (int)(k + 1);
+    }
+    deriv(p, X + 24 * n, U + 14 * (2 * n), k1, AUX + 30 * n);
+    return 0;
+}
 int step(const double *p, const double *x, double h, const double *u1, const double *u2,
          const double *u4, double *xn, const double *us, double *dx, double *aux) {
-    return rk4_step(p, x, h, u1, u2, u4, xn, us, dx, aux);
+    return rk4_step(p, x, h, u1, u2, u4, xn, us, dx, aux, 0);
 }
 int step_plan(void *const *plan, int with_sample) {
     const double *fa = (const double *)plan[9];
@@ -256,7 +248,7 @@ int step_plan(void *const *plan, int with_sample) {
     for (i = 0; i < 4; i++) u1[10 + i] = u2[10 + i] = u4[10 + i] = fa[i];
     bad = rk4_step((const double *)plan[0], (const double *)plan[1], *(const double *)plan[2],
                    u1, u2, u4, (double *)plan[6], with_sample ? u4 : 0, (double *)plan[7],
-                   (double *)plan[8]);
+                   (double *)plan[8], 0);
     if (with_sample) for (i = 0; i < 14; i++) ((double *)plan[10])[i] = u4[i];
     return bad;
 }
