@@ -225,7 +225,10 @@ def test_commands_transitions_and_failsafe(nodes):
         f.nan_state = True
         assert f.run_until(lambda: f.failsafe_with(c0, 'controller_fault'), 20), \
             [e.reason for e in f.events[n0:]]
-        assert any('non-finite state' in s.fault for s in f.status)
+        # the supervisor's fail-safe event and the controller's status travel separately:
+        # the status that caused it may reach this test after the event
+        assert f.run_until(lambda: any('non-finite state' in s.fault for s in f.status), 10), \
+            sorted({s.fault for s in f.status})
         assert f.run_until(in_roll, 30)
 
         # fault 4: the controller process dies -> lost node
