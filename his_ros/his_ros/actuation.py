@@ -72,9 +72,8 @@ class ActuationInput:
 
     def _on_command(self, msg):
         stamp = msg.header.stamp
-        if self.latency and self.diag is not None:
-            self.diag.record_latency((time.time_ns() - stamp.sec * 1_000_000_000
-                                      - stamp.nanosec) * 1e-9, 'servo_loop', LATENCY_WINDOW)
+        if self.latency:
+            self._arrived(stamp, 'servo_loop')
         t = stamp.sec + stamp.nanosec * 1e-9
         ok = self.model.set_command(t, msg.sample_index, msg.enabled, msg.pressure, msg.force)
         if ok:
@@ -85,9 +84,8 @@ class ActuationInput:
 
     def _on_config(self, msg):
         stamp = msg.header.stamp
-        if self.latency and self.diag is not None:
-            self.diag.record_latency((time.time_ns() - stamp.sec * 1_000_000_000
-                                      - stamp.nanosec) * 1e-9, 'mode_path', LATENCY_WINDOW)
+        if self.latency:
+            self._arrived(stamp, 'mode_path')
         t = stamp.sec + stamp.nanosec * 1e-9
         if not self.model.set_config(msg.config, t):
             if self.diag is not None:
@@ -95,6 +93,13 @@ class ActuationInput:
                                 f'{msg.config} out of range')
             return
         self.last_config_index = max(self.last_config_index, msg.sample_index)
+
+    def _arrived(self, stamp, path):
+        """Record the arrival of an input stamped ``stamp`` (the due time of its sample) in
+        the latency series ``path`` (module docstring)."""
+        if self.diag is not None:
+            self.diag.record_latency((time.time_ns() - stamp.sec * 1_000_000_000
+                                      - stamp.nanosec) * 1e-9, path, LATENCY_WINDOW)
 
     def has_command(self, sample_index):
         """True once the command computed from state ``sample_index`` has arrived."""

@@ -36,24 +36,32 @@ def mem_process(in_domain, tmp_path):
     stop_node(proc)
 
 
+def read_mem_outputs(node, pub):
+    """``(got, diag)`` filled as ``node`` spins: the ModeEnergy of mem_bad by sample index,
+    its last /diagnostics values (and ``level``); returns once mem_bad reads ``pub`` and
+    publishes its output."""
+    got, diag = {}, {}
+    node.create_subscription(ModeEnergy, '/his/mode_energy',
+                             lambda m: got.__setitem__(m.sample_index, m), qos.LOCKSTEP_READER)
+
+    def on_diag(arr):
+        for st in arr.status:
+            if st.name == '/mem_bad':
+                diag['level'] = st.level
+                diag.update({kv.key: kv.value for kv in st.values})
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    assert spin_until(node, lambda: pub.get_subscription_count() > 0
+                      and node.count_publishers('/his/mode_energy') > 0, STARTUP_S), \
+        'mem_node did not match /his/vehicle_state and /his/mode_energy'
+    return got, diag
+
+
 def test_bad_states_are_dropped_counted_and_do_not_poison_output(mem_process):
     rclpy.init()
     node = rclpy.create_node('bad_input_tester')
     try:
         pub = node.create_publisher(VehicleState, '/his/vehicle_state', qos.LOCKSTEP)
-        got, diag = {}, {}
-        node.create_subscription(ModeEnergy, '/his/mode_energy',
-                                 lambda m: got.__setitem__(m.sample_index, m), qos.LOCKSTEP_READER)
-
-        def on_diag(arr):
-            for st in arr.status:
-                if st.name == '/mem_bad':
-                    diag['level'] = st.level
-                    diag.update({kv.key: kv.value for kv in st.values})
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert spin_until(node, lambda: pub.get_subscription_count() > 0
-                          and node.count_publishers('/his/mode_energy') > 0, STARTUP_S), \
-            'mem_node did not match /his/vehicle_state and /his/mode_energy'
+        got, diag = read_mem_outputs(node, pub)
         rng = np.random.default_rng(7)
         now = node.get_clock().now().nanoseconds
         good0 = vehicle_state(0, now, rng)
@@ -114,18 +122,7 @@ def test_empty_payload_is_counted_and_the_link_recovers(mem_process):
                             durability=DurabilityPolicy.VOLATILE,
                             history=HistoryPolicy.KEEP_LAST, depth=10)
         pub = node.create_publisher(VehicleState, '/his/vehicle_state', writer)
-        got, diag = {}, {}
-        node.create_subscription(ModeEnergy, '/his/mode_energy',
-                                 lambda m: got.__setitem__(m.sample_index, m), qos.LOCKSTEP_READER)
-
-        def on_diag(arr):
-            for st in arr.status:
-                if st.name == '/mem_bad':
-                    diag.update({kv.key: kv.value for kv in st.values})
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        assert spin_until(node, lambda: pub.get_subscription_count() > 0
-                          and node.count_publishers('/his/mode_energy') > 0, STARTUP_S), \
-            'mem_node did not match /his/vehicle_state and /his/mode_energy'
+        got, diag = read_mem_outputs(node, pub)
         rng = np.random.default_rng(11)
         now = node.get_clock().now().nanoseconds
 
