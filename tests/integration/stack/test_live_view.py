@@ -10,7 +10,6 @@ the stack and a second client carry on.
 """
 
 import contextlib
-import os
 import signal
 import socket
 import subprocess
@@ -20,6 +19,14 @@ import time
 
 import numpy as np
 import pytest
+from liveutil import (
+    finish,
+    max_per_window,
+    pump_until_closed,
+    start_stack,
+    stop_group,
+    view_diagnostics,
+)
 from stackutil import REPO, read_bag
 
 from his.bag import BagReader
@@ -40,67 +47,6 @@ from his.params.vehicle import load_vehicle
 LOCKSTEP = REPO / 'stacks' / 'bump_demo_7dof.yaml'
 MAGNIFY = 10.0          # live_view_node scene.magnify default
 RATE_HZ = 5.0           # live_view.rate_hz of the lock-step run: below its sample rate
-
-
-def start_stack(stack, tmp, env, extra=()):
-    """``his launch STACK --view --view-port 0``; returns (process, url, bag, log)."""
-    bag, port_file, log = tmp / 'bag', tmp / 'port', tmp / 'launch.log'
-    argv = [sys.executable, '-m', 'his.cli', 'launch', str(stack), '--view', '--view-port', '0',
-            '--set', f'live_view.port_file={port_file}', '--set', f'recorder.bag_path={bag}',
-            *extra]
-    with open(log, 'w') as out:
-        proc = subprocess.Popen(argv, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT,
-                                start_new_session=True)
-    end = time.monotonic() + 90
-    while not (port_file.exists() and port_file.read_text().strip()):
-        if proc.poll() is not None or time.monotonic() > end:
-            stop_group(proc)
-            pytest.fail(f'live view never served (exit {proc.poll()}):\n{log.read_text()[-3000:]}')
-        time.sleep(0.2)
-    return proc, f'ws://127.0.0.1:{int(port_file.read_text())}', bag, log
-
-
-def stop_group(proc, grace_s=20.0):
-    """Stop a launcher started in its own session and every node it started: SIGINT to
-    the group (the launcher stops its nodes), then SIGKILL to what is left. A launcher
-    killed alone leaves its nodes running (a looping bag player publishing into the next
-    test module's domain)."""
-    for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGKILL, 5.0)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=wait_s)
-        except subprocess.TimeoutExpired:
-            pass
-
-
-def finish(proc, log, timeout=300):
-    try:
-        code = proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        stop_group(proc)
-        pytest.fail(f'stack did not finish:\n{log.read_text()[-3000:]}')
-    finally:
-        stop_group(proc, grace_s=0.0)     # nothing of the group outlives the test
-    assert code == 0, log.read_text()[-4000:]
-
-
-def view_diagnostics(bag):
-    """The last /diagnostics values of the live view node in the bag."""
-    values = {}
-    for msg in read_bag(bag).get('/diagnostics', []):
-        for st in msg.status:
-            if st.name.endswith('live_view'):
-                values = {kv.key: kv.value for kv in st.values}
-    return values
-
-
-def pump_until_closed(client, deadline_s):
-    end = time.monotonic() + deadline_s
-    while not client.closed and time.monotonic() < end:
-        client.pump(0.1)
 
 
 def misbehave(url, report):
@@ -259,13 +205,6 @@ def slow_socket(url):
     return sock
 
 
-def max_per_window(times_ns, window_s=1.0):
-    """The most messages within any ``window_s`` of the given times."""
-    t = np.sort(np.asarray(times_ns, dtype=np.int64))
-    ends = np.searchsorted(t, t + int(window_s * 1e9), side='left')
-    return int((ends - np.arange(len(t))).max())
-
-
 @pytest.fixture(scope='module')
 def slow_run(ros_env, tmp_path_factory):
     """The lock-step bump with every sample relayed (rate_hz 1000) and a 4-message outbox:
@@ -362,8 +301,15 @@ def test_his_view_serves_a_bag_with_its_passive_reference(lockstep_run, ros_env,
         silent = [top for top in topics if not count(top)]
         if silent:
             client.subscribe(silent, timeout=10)
-        client.wait_for(lambda: all(count(top) >= 500 for top in topics), 120,
-                        f'both vehicle_state streams (re-subscribed to {silent})')
+        try:
+            client.wait_for(lambda: all(count(top) >= 500 for top in topics), 120,
+                            f'both vehicle_state streams (re-subscribed to {silent})')
+        except HisError as exc:       # what the server told the client, and the SDK's log
+            sdk = [ln for ln in log.read_text().splitlines() if 'foxglove' in ln]
+            pytest.fail(f'{exc}; counts { {top: count(top) for top in topics} }; channels '
+                        f'{ {t: c["id"] for t, c in client.channels.items()} }; subscriptions '
+                        f'{client.subscriptions}; server messages {client.json_messages[-10:]}'
+                        '; view log:\n' + '\n'.join(sdk[-40:]))
         proc.send_signal(signal.SIGINT)
         pump_until_closed(client, 30)
         finish(proc, log, timeout=60)
