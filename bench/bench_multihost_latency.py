@@ -13,7 +13,9 @@ excluded), in each phase, all in the same run of this script:
 2. ``3host``: ``his launch --host`` on rig / control / operator, through the bed's switch
    (his.netbed.switch) with perfect links;
 3. ``3host_delay5ms``, ``3host_delay50ms_jitter5ms``, ``3host_loss1``, ``3host_loss5``,
-   ``3host_loss20``: the same with every link impaired (``--phases`` picks).
+   ``3host_loss20``: the same with every link impaired (``--phases`` picks);
+4. ``3host_discovery_server``: perfect links, multicast blocked, discovery through the
+   Fast DDS discovery server on the control host (his.netbed.split.discovery_server).
 
 Per phase: samples, lost samples (lock-step: must be 0), the period (mean, p50, p99 of the
 per-sample intervals, ms), the slowdown against ``single``, and the CPU time of all the
@@ -37,7 +39,15 @@ from pathlib import Path
 import numpy as np
 
 from his.netbed.bed import NetBed, available
-from his.netbed.split import HOSTS, REPO, SplitRun, arrivals, dds_env
+from his.netbed.split import (
+    DISCOVERY_PORT,
+    HOSTS,
+    REPO,
+    SplitRun,
+    arrivals,
+    dds_env,
+    discovery_server,
+)
 
 STACK = REPO / 'stacks' / 'closed_loop_multihost.yaml'
 PHASES = {
@@ -48,6 +58,7 @@ PHASES = {
     '3host_loss1': {'loss': 0.01},
     '3host_loss5': {'loss': 0.05},
     '3host_loss20': {'loss': 0.20},
+    '3host_discovery_server': {'multicast': False, 'discovery': 'server'},
 }
 
 
@@ -65,11 +76,20 @@ def children_cpu_s():
 
 def phase(bed, name, links, samples, logdir):
     bed.reset()
+    links = None if links is None else dict(links)
+    discovery = links.pop('discovery', 'multicast') if links is not None else 'multicast'
     if links:
         bed.set_all(**links)
-    env = dds_env(os.environ, 100 + (os.getpid() + len(name)) % 100, 'multicast')
     bag = logdir / name / 'bag'
     bag.parent.mkdir(parents=True)
+    domain, server, peers = 100 + (os.getpid() + len(name)) % 100, None, ()
+    if discovery == 'server':
+        argv, extra = discovery_server(bed.addr['control'])
+        server = bed.popen('control', argv, env={**os.environ, **extra},
+                           log=logdir / name / 'discovery_server.log')
+        time.sleep(1.0)
+        peers = [f'{bed.addr["control"]}:{DISCOVERY_PORT}']
+    env = dds_env(os.environ, domain, discovery, peers)
     # the recorder stamps with the wall clock (its log times are the receive times; in
     # lock-step it acks from the message header, not its clock)
     sets = [f'plant.duration_s={(samples - 1) * 0.001}', f'recorder.bag_path={bag}',
@@ -90,6 +110,9 @@ def phase(bed, name, links, samples, logdir):
         codes, _ = run.finish(1200)
     wall = time.monotonic() - t0
     cpu = children_cpu_s() - cpu0
+    if server is not None:
+        server.send_signal(2)
+        server.wait(10)
     try:
         got = arrivals(bag, '/his/vehicle_state')
     except Exception as exc:  # noqa: BLE001 - a failed phase is reported, not fatal

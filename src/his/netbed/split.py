@@ -9,6 +9,7 @@ Used by tests/integration/multihost/ and bench/bench_multihost_latency.py.
 
 import os
 import sys
+import sysconfig
 import time
 from pathlib import Path
 
@@ -20,14 +21,22 @@ REPO = Path(__file__).resolve().parents[3]
 HOSTS = ('rig', 'control', 'operator')
 #: The Fast DDS profile of docs/deployment.md: UDPv4 only, 10 ms heartbeats.
 PROFILE = REPO / 'config' / 'dds' / 'fastdds_multihost.xml'
+#: The Fast DDS discovery server's default UDP port.
+DISCOVERY_PORT = 11811
 
 
 def dds_env(base, domain, discovery='multicast', peers=(), profile=True):
     """Environment of a host's processes.
 
     ``discovery``: ``'multicast'`` (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, the default of a
-    real network) or ``'static'`` (LOCALHOST + ROS_STATIC_PEERS = ``peers``: unicast
-    discovery, for networks without multicast). Shared memory is off: with ``profile``
+    real network), ``'static'`` (LOCALHOST + ROS_STATIC_PEERS = ``peers``: unicast
+    discovery, for networks without multicast) or ``'server'`` (ROS_DISCOVERY_SERVER =
+    ``peers``, ``'ADDRESS:PORT'`` of the Fast DDS discovery servers, server id 0 first:
+    every participant is a discovery client of them and needs no multicast; the range
+    stays SUBNET, under which rmw_fastrtps leaves Fast DDS's own reading of
+    ROS_DISCOVERY_SERVER in force; ROS_SUPER_CLIENT=TRUE, because a plain client learns
+    only the endpoints of its own topics and the plant's start check asks about topics it
+    has none on). Shared memory is off: with ``profile``
     through :data:`PROFILE` (FASTRTPS_DEFAULT_PROFILES_FILE), else through
     FASTDDS_BUILTIN_TRANSPORTS=UDPv4 (Fast DDS's 3 s heartbeats).
     """
@@ -39,13 +48,21 @@ def dds_env(base, domain, discovery='multicast', peers=(), profile=True):
         env.update(UDP_ONLY_ENV)
     env['ROS_DOMAIN_ID'] = str(domain)
     env.pop('ROS_STATIC_PEERS', None)
+    env.pop('ROS_DISCOVERY_SERVER', None)
+    env.pop('ROS_SUPER_CLIENT', None)
     if discovery == 'multicast':
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
     elif discovery == 'static':
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         env['ROS_STATIC_PEERS'] = ';'.join(peers)
+    elif discovery == 'server':
+        if not peers:
+            raise ValueError("discovery 'server' needs the servers' 'ADDRESS:PORT'")
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
+        env['ROS_DISCOVERY_SERVER'] = ';'.join(peers)
+        env['ROS_SUPER_CLIENT'] = 'TRUE'
     else:
-        raise ValueError(f'discovery {discovery!r}: expected multicast or static')
+        raise ValueError(f'discovery {discovery!r}: expected multicast, static or server')
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -115,6 +132,23 @@ class SplitRun:
 
     def log(self, key):
         return self.procs[key].log.read_text()
+
+
+def discovery_server(address, port=DISCOVERY_PORT, server_id=0):
+    """``(argv, env)`` of the Fast DDS discovery server listening on ``address:port``.
+
+    The binary comes with the Fast DDS wheel (``<venv>/bin/fast-discovery-server``), whose
+    shared libraries are not on its run path: ``env`` adds the venv's ``lib`` and the
+    wheel's vendored ``ros_fastrtps.libs`` to LD_LIBRARY_PATH (merge it into the host's
+    environment). Raises FileNotFoundError if the binary is missing.
+    """
+    exe = Path(sys.prefix) / 'bin' / 'fast-discovery-server'
+    if not exe.exists():
+        raise FileNotFoundError(f'{exe}: no Fast DDS discovery server in this environment')
+    libs = [Path(sys.prefix) / 'lib', Path(sysconfig.get_paths()['purelib']) / 'ros_fastrtps.libs']
+    path = os.pathsep.join([str(d) for d in libs] + [os.environ.get('LD_LIBRARY_PATH', '')])
+    argv = [str(exe), '-i', str(server_id), '-l', str(address), '-p', str(port)]
+    return argv, {'LD_LIBRARY_PATH': path.rstrip(os.pathsep)}
 
 
 def domain_for(seed):

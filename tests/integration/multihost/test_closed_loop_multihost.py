@@ -9,6 +9,8 @@ emulated switch (his.netbed.switch): the switch's counters prove the traffic cro
 - Lock-step, static peers, multicast blocked, every link 5 % loss, 5 ms +/- 2 ms delay,
   5 % reordering: no sample is lost (every index 0..N-1 of every loop topic is in the
   bag), only the run is slower (bench/bench_multihost_latency.py measures by how much).
+- Lock-step, the Fast DDS discovery server on the control host instead (multicast
+  blocked, no static peers), 1 % loss on every link: the same.
 - Real time, multicast discovery: a partition of rig from control (2.5 s), then of
   control from operator (1.5 s), then rejoin: the plant counts its commands stale (zero
   force after actuation.timeout_s: its fail-safe), the supervisor trips its watchdog and
@@ -32,7 +34,16 @@ from rigutil import diag_values
 from stackutil import read_bag
 
 from his.netbed.bed import NetBed, available
-from his.netbed.split import HOSTS, REPO, SplitRun, arrivals, dds_env, domain_for
+from his.netbed.split import (
+    DISCOVERY_PORT,
+    HOSTS,
+    REPO,
+    SplitRun,
+    arrivals,
+    dds_env,
+    discovery_server,
+    domain_for,
+)
 
 HERE = REPO / 'tests' / 'integration' / 'multihost'
 
@@ -63,10 +74,10 @@ def _last(diag, name):
     return st[-1][2] if st else {}
 
 
-def test_lockstep_static_peers_lossy_links_lose_no_sample(bed, tmp_path):
-    bed.reset()
-    bed.set_all(multicast=False, loss=0.05, delay_s=0.005, jitter_s=0.002, reorder=0.05)
-    env = dds_env(os.environ, domain_for(1), 'static', list(bed.addr.values()))
+def _lockstep_loses_no_sample(bed, env, tmp_path):
+    """The lock-step loop over the bed as it is set: every host exits 0, the links' faults
+    were there (losses, multicast blocked) and the data crossed them, and every index of
+    every loop topic is in the bag, in order."""
     duration, dt = 0.2, 0.001
     n = int(round(duration / dt)) + 1
     run = SplitRun(bed, LOCKSTEP, env, [f'plant.duration_s={duration}',
@@ -83,6 +94,35 @@ def test_lockstep_static_peers_lossy_links_lose_no_sample(bed, tmp_path):
     for topic in LOOP_TOPICS:
         idx = [m.sample_index for m in msgs.get(topic, [])]
         assert idx == list(range(n)), f'{topic}: {len(idx)} of {n} samples, in order'
+
+
+def test_lockstep_static_peers_lossy_links_lose_no_sample(bed, tmp_path):
+    bed.reset()
+    bed.set_all(multicast=False, loss=0.05, delay_s=0.005, jitter_s=0.002, reorder=0.05)
+    env = dds_env(os.environ, domain_for(1), 'static', list(bed.addr.values()))
+    _lockstep_loses_no_sample(bed, env, tmp_path)
+
+
+def test_lockstep_discovery_server_lossy_links_lose_no_sample(bed, tmp_path):
+    """Discovery through the Fast DDS discovery server on the control host (no multicast,
+    no static peers: with multicast blocked nothing else can match the hosts), 1 % loss
+    on every link."""
+    bed.reset()
+    bed.set_all(multicast=False, loss=0.01)
+    argv, extra = discovery_server(bed.addr['control'])
+    log = tmp_path / 'discovery_server.log'
+    server = bed.popen('control', argv, env={**os.environ, **extra}, log=log)
+    end = time.monotonic() + 30
+    while 'Server is running' not in log.read_text():
+        assert server.poll() is None and time.monotonic() < end, log.read_text()
+        time.sleep(0.1)
+    env = dds_env(os.environ, domain_for(5), 'server',
+                  [f'{bed.addr["control"]}:{DISCOVERY_PORT}'])
+    try:
+        _lockstep_loses_no_sample(bed, env, tmp_path)
+    finally:
+        server.send_signal(2)
+        server.wait(10)
 
 
 def _wait_for_run(bed, env, tmp_path):

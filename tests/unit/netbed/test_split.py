@@ -30,8 +30,21 @@ def test_static_environment_lists_the_peers_and_stays_off_multicast():
     assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in env
 
 
+def test_server_environment_names_the_servers_and_drops_other_discovery():
+    base = {'ROS_STATIC_PEERS': 'x', 'ROS_DISCOVERY_SERVER': 'old:1'}
+    env = dds_env(base, 9, 'server', peers=('10.18.0.2:11811',))
+    assert env['ROS_DISCOVERY_SERVER'] == '10.18.0.2:11811'
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'   # rmw leaves Fast DDS be
+    assert env['ROS_SUPER_CLIENT'] == 'TRUE'       # the whole graph (the plant's start check)
+    assert 'ROS_STATIC_PEERS' not in env
+    other = dds_env({**base, 'ROS_SUPER_CLIENT': 'TRUE'}, 9)
+    assert 'ROS_DISCOVERY_SERVER' not in other and 'ROS_SUPER_CLIENT' not in other
+    with pytest.raises(ValueError, match='ADDRESS:PORT'):
+        dds_env({}, 9, 'server')
+
+
 def test_unknown_discovery_is_refused():
-    with pytest.raises(ValueError, match='multicast or static'):
+    with pytest.raises(ValueError, match='multicast, static or server'):
         dds_env({}, 1, 'broadcast')
 
 
