@@ -139,7 +139,7 @@ class Codec:
                 at = f'{off}' if var is None else f'{var} + {off}'
                 lines_len.append(f'    o = {at}')
                 lines_len.append('    o += -o % 4')
-                lines_len.append(f'    if o + 8 > n: raise ValueError("{self.cls.__name__}: '
+                lines_len.append(f'    if o + 4 > n: raise ValueError("{self.cls.__name__}: '
                                  f'payload of %d bytes ends inside a string" % (n + 4))')
                 lines_len.append(f'    m{i} = _u32(data, 4 + o)[0]')
                 lines_len.append(f'    if m{i} < 1 or o + 4 + m{i} > n: raise ValueError('

@@ -51,6 +51,22 @@ def test_every_sample_state_command_and_config_is_recorded(msgs):
     assert msgs['/his/run_status'][-1].state == 2            # FINISHED
 
 
+def test_no_message_of_a_clean_run_is_dropped_as_corrupt(msgs):
+    """Nothing in this run is corrupt, so no node may count a drop as such, and every
+    ControllerStatus (one per ``status_every`` = 10 commands) is in the bag. (Here every
+    node has its own process and DDS pads payloads to 4 bytes; the in-process case, where
+    a short last string was once refused, is test_realtime_stack's.)"""
+    n = int(round(DURATION_S / 0.001)) + 1
+    last = {}
+    for arr in msgs['/diagnostics']:
+        for st in arr.status:
+            last[st.name] = {kv.key: kv.value for kv in st.values}
+    assert {'/recorder', '/controller', '/supervisor'} <= set(last), sorted(last)
+    for name, values in last.items():
+        assert int(values.get('dropped_corrupt', 0)) == 0, (name, values)
+    assert len(msgs['/his/controller_status']) >= n // 10, len(msgs['/his/controller_status'])
+
+
 def test_recorded_loop_equals_the_offline_closed_loop(msgs, offline):
     ref, passive = offline
     states = by_index(msgs, '/his/vehicle_state')

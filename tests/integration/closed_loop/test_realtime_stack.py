@@ -177,6 +177,20 @@ def test_realtime_closed_loop_runs_end_to_end(rt_bag):
     assert any(s.state == 1 for s in status)                                 # RUNNING seen
 
 
+def test_realtime_run_drops_no_message_as_corrupt(rt_bag):
+    """Nothing here is corrupt, so no node may count a drop as such (late and best-effort
+    drops are other counters), and the controller's statuses are in the bag. In the
+    control container the recorder gets them in process, serialised by rclpy without the
+    trailing padding DDS adds, and its payload check once refused every one whose last
+    string was shorter than 4 bytes (ControllerStatus, SupervisorTransition)."""
+    msgs, _ = rt_bag
+    for name in NODES:
+        values = _plant_values(msgs['/diagnostics'], name)
+        assert values, name
+        assert int(values.get('dropped_corrupt', 0)) == 0, (name, values)
+    assert msgs.get('/his/controller_status'), sorted(msgs)
+
+
 def test_realtime_plant_counts_overruns_and_stale_commands(rt_bag):
     msgs, _ = rt_bag
     values = _plant_values(msgs['/diagnostics'], 'plant')

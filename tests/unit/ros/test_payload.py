@@ -8,6 +8,7 @@ sequence) and DiagnosticArray (a sequence of nested messages with strings).
 """
 
 import random
+from pathlib import Path
 
 import pytest
 
@@ -22,6 +23,7 @@ from his_msgs.msg import CircuitConfig, VehicleState  # noqa: E402
 from his_ros.payload import payload_check  # noqa: E402
 
 CASES = 1500
+REPO = Path(__file__).resolve().parents[3]
 
 
 def _messages(rng):
@@ -71,3 +73,35 @@ def test_the_check_refuses_whatever_rosbags_refuses():
                 with pytest.raises(ValueError):
                     check(bad)
     assert refused > CASES // 10, refused               # the mutations do reach the case
+
+
+def _with_strings(cls, n):
+    """A default ``cls`` message with every string field (nested ones too, and one element
+    in every sequence of strings) ``n`` bytes long."""
+    msg = cls()
+    for name, kind in cls.get_fields_and_field_types().items():
+        if kind == 'string':
+            setattr(msg, name, 'ab/_xyz9'[:n] if n <= 8 else 'x' * n)
+        elif kind == 'sequence<string>':
+            setattr(msg, name, ['q' * n])
+        elif '/' in kind and not kind.startswith('sequence'):
+            setattr(msg, name, _with_strings(type(getattr(msg, name)), n))
+    return msg
+
+
+@pytest.mark.parametrize('name', sorted(p.stem for p in
+                                         (REPO / 'his_msgs' / 'msg').glob('*.msg')))
+def test_every_rclpy_payload_of_every_his_type_passes(name):
+    """Every type, strings of every length modulo 8 (0 included): the alignment after a
+    string, and a short string as the last field, depend on it. The check once refused
+    every ControllerStatus whose last string was shorter than 4 bytes (it asked for 8
+    bytes after a string's aligned start, where an empty string takes 5), and the
+    recorder dropped them as corrupt."""
+    import importlib
+    cls = getattr(importlib.import_module('his_msgs.msg'), name)
+    check = payload_check(cls)
+    for n in range(10):
+        raw = serialize_message(_with_strings(cls, n))
+        check(raw)
+        with pytest.raises(ValueError):
+            check(raw[:-1])                 # one byte short: the last field cut
