@@ -98,8 +98,9 @@ class StateEstimatorNode(HisNode):
         self.sub = subscription(self, SuspensionMeasurement, p['input_topic'], self.on_raw,
                                 qos.READER_PROFILES[p['qos']], adaptive=True, raw=True)
         self.posts = np.full(4, np.nan)
-        if p['post_topic']:
-            subscription(self, RigCommand, p['post_topic'], self.on_posts, 10)
+        if p['post_topic']:        # best effort with qos sensor: the bridge writes so
+            subscription(self, RigCommand, p['post_topic'], self.on_posts,
+                         qos.SENSOR if p['qos'] == 'sensor' else 10)
         self.out = VehicleState()
         self.out.model_id = 'estimate'
         self.silent = False

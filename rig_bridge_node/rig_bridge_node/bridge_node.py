@@ -1,7 +1,8 @@
 """rig_bridge_node: a test rig on the stack's topics through a driver plugin.
 
 Every cycle (``rate_hz``): driver.read() -> watchdog -> Table 6.2 limiter -> driver.write().
-Publishes ``/his/suspension_measurement`` (SuspensionMeasurement, one per new sensor frame)
+Publishes ``/his/suspension_measurement`` (SuspensionMeasurement, one per new sensor frame,
+stamped with when the rig took the sample: his.rig.sample_time)
 and ``/his/rig/applied_command`` (RigCommand, what was sent, with the bridge state);
 subscribes ``/his/rig/command`` (RigCommand set-points), ``/his/servo_command``
 (ServoCommand) and ``/his/circuit_config`` (CircuitConfig) for servo pressure and valves,
@@ -17,6 +18,7 @@ from collections import deque
 
 import numpy as np
 from rclpy.duration import Duration
+from rclpy.time import Time
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
@@ -24,6 +26,7 @@ from his.rig.bridge_config import bridge_from_params
 from his.rig.driver import available, load_driver
 from his.rig.frames import MODE_ACTIVE, CommandFrame
 from his.rig.report import SeqUnwrap, bridge_values, jitter_values
+from his.rig.sample_time import SampleClock
 from his_msgs.msg import CircuitConfig, RigCommand, ServoCommand, SuspensionMeasurement
 from his_ros import qos
 from his_ros.composition import HisNode
@@ -60,10 +63,15 @@ class RigBridgeNode(HisNode):
         self.applied_pub = self.create_publisher(RigCommand, p['applied_topic'],
                                                  qos.PROFILES[p['qos']])
         subscription(self, RigCommand, p['command_topic'], self.on_command, 10)
+        # the valve and servo inputs are latest-value inputs of the cycle: with qos sensor
+        # (a real-time stack, whose controller and supervisor write best effort) a
+        # best-effort reader, which matches best-effort and reliable writers alike; a
+        # reliable one would match no best-effort writer, and no command would arrive
+        inputs = qos.SENSOR if p['qos'] == 'sensor' else 10
         if p['servo_topic']:
-            subscription(self, ServoCommand, p['servo_topic'], self.on_servo, 10)
+            subscription(self, ServoCommand, p['servo_topic'], self.on_servo, inputs)
         if p['config_topic']:
-            subscription(self, CircuitConfig, p['config_topic'], self.on_config, 10)
+            subscription(self, CircuitConfig, p['config_topic'], self.on_config, inputs)
         subscription(self, Bool, '/his/rig/estop', self.on_estop_topic, 10)
         self.create_service(SetBool, '~/estop', self.on_estop_srv)
         self.create_service(Trigger, '~/rearm', self.on_rearm_srv)
@@ -72,6 +80,7 @@ class RigBridgeNode(HisNode):
         self.jitter_us = deque(maxlen=20000)   # cycle lateness (us), the latest cycles
         self.next_ns = None
         self.k = 0
+        self.sample_clock, self.last_stamp_ns = SampleClock(), 0
         self.in_error = False
         self.diag.set_value('driver', cls.name)
         self.diag.set_value('drivers_available', ','.join(sorted(available())))
@@ -171,11 +180,11 @@ class RigBridgeNode(HisNode):
             self.diag.set_error('')       # re-armed (service or auto_rearm_s)
             self.in_error = False
         clock_now, mono_now = self.get_clock().now(), time.monotonic_ns()
-        stamp = clock_now.to_msg()
         for frame in res.frames:
             self.meas_pub.publish(fill_measurement(self.meas, frame, self.index_of(frame.seq),
                                                    self.p['source_id'], self.p['frame_id'],
-                                                   stamp))
+                                                   self._sample_stamp(frame, clock_now,
+                                                                      mono_now)))
             self.diag.count('published')
         self.k += 1
         if self.k % self.p['applied_every'] == 0 or res.new_trip:
@@ -188,6 +197,17 @@ class RigBridgeNode(HisNode):
             self.applied_pub.publish(fill_rig_command(
                 self.applied, res.command, res.state, self.bridge.reason, self.k,
                 (clock_now - late).to_msg()))
+
+    def _sample_stamp(self, frame, clock_now, mono_now):
+        """The measurement's stamp: when the rig took the sample (his.rig.sample_time), on
+        the node's clock, strictly after the previous one. A late cycle drains several
+        frames; stamped with the cycle's clock they would all carry one time."""
+        t = self.sample_clock.sample_ns(frame.stamp_ns, frame.rx_ns,
+                                        self.driver.stats.peer_restarts)
+        back = 0 if t is None else max(mono_now - t, 0)
+        ns = max(clock_now.nanoseconds - back, self.last_stamp_ns + 1)
+        self.last_stamp_ns = ns
+        return Time(nanoseconds=ns, clock_type=clock_now.clock_type).to_msg()
 
     def _report(self):
         """Bridge, link and cycle-jitter values (:mod:`his.rig.report`) on /diagnostics."""

@@ -353,6 +353,23 @@ class FakeRig:
                  max_abs_position_m=self.max_abs_pos, epoch=getattr(self.tr, 'epoch', None))
 
 
+def ros_overrides(ros_args, parser):
+    """The options among ROS arguments: ``-p NAME:=VALUE`` (what ``his launch`` makes of a
+    stack's ``param_overrides`` and of ``--set fake_rig.NAME=VALUE``) for an option
+    ``--NAME`` of ``parser`` (``_`` for ``-``: ``key_file`` is ``--key-file``), as command-line
+    options that come after the stack's ``args`` and so override them. Every other ROS
+    argument (remappings, params files, parameters of no option) is ignored."""
+    known = set(vars(parser.parse_args([])))
+    out = []
+    for flag, value in zip(ros_args, ros_args[1:], strict=False):
+        if flag not in ('-p', '--param') or ':=' not in value:
+            continue
+        name, _, text = value.partition(':=')
+        if name in known:
+            out += [f'--{name.replace("_", "-")}', text.strip("'\"")]
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m his.rig.fake_rig', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -370,8 +387,9 @@ def main(argv=None):
     ap.add_argument('--can-interface', default='udp_multicast')
     ap.add_argument('--can-channel', default=None)
     argv = sys.argv[1:] if argv is None else list(argv)
-    if '--ros-args' in argv:             # started by `his launch`: ROS arguments are not ours
-        argv = argv[:argv.index('--ros-args')]
+    if '--ros-args' in argv:             # started by `his launch`
+        at = argv.index('--ros-args')
+        argv = argv[:at] + ros_overrides(argv[at + 1:], ap)
     args = ap.parse_args(argv)
     stopped = []
     for sig in (signal.SIGINT, signal.SIGTERM):
