@@ -43,7 +43,8 @@ class LinkStats:
     """Cumulative link counters a driver keeps (monotonic ns clock for times)."""
 
     last_rx_ns: int = 0            # any datagram/frame
-    last_sensor_ns: int = 0        # last valid, in-order sensor frame
+    last_sensor_ns: int = 0        # last valid, in-order sensor frame: when it was sampled
+                                   # on this clock (udp: his.rig.sample_time), else read
     sensor_frames: int = 0
     crc_errors: int = 0
     auth_errors: int = 0           # bad / missing HMAC tag, other key (protocol 3.0)

@@ -22,6 +22,7 @@ from his.rig import protocol as proto
 from his.rig.auth import load_key
 from his.rig.driver import RigDriver
 from his.rig.frames import MODE_ACTIVE, STATUS_ESTOP, STATUS_SAFE
+from his.rig.sample_time import SampleClock
 
 
 class UdpDriver(RigDriver):
@@ -62,7 +63,7 @@ class UdpDriver(RigDriver):
         self.epoch = proto.new_epoch()        # this bridge run's link epoch
         self.peer = proto.PeerLink((proto.TYPE_SENSOR, proto.TYPE_HEARTBEAT), self.epoch)
         self.drops = Counter()
-        self.min_offset = None
+        self.sample_clock = SampleClock()   # rig stamps -> this clock (delay baseline)
         self.last_sensor_rx_seq = 0
         self.next_heartbeat = 0
         self.armed_seq = None             # first ACTIVE command frame since a SAFE one
@@ -125,7 +126,7 @@ class UdpDriver(RigDriver):
                 continue
             if event == 'restart':           # the rig restarted: a new link, new baselines
                 st.peer_restarts = self.peer.restarts
-                self.min_offset = None
+                self.sample_clock = SampleClock()
                 st.last_delay_ns = 0
             if dg.msg_type == proto.TYPE_SENSOR:
                 if event not in ('ok', 'restart'):
@@ -137,11 +138,12 @@ class UdpDriver(RigDriver):
                     continue
                 frame = dg.body
                 frame.rx_ns = rx
-                offset = rx - dg.stamp_ns
-                if self.min_offset is None or offset < self.min_offset:
-                    self.min_offset = offset
-                st.last_delay_ns = offset - self.min_offset
-                st.last_sensor_ns = rx
+                # when the rig took it, on this clock (<= rx): a frame read by a late cycle
+                # is as fresh as its sample, not as its reading; the delay above the
+                # fastest frame's is the ``delayed`` check's
+                sampled = self.sample_clock.sample_ns(dg.stamp_ns, rx)
+                st.last_delay_ns = rx - sampled
+                st.last_sensor_ns = sampled
                 st.sensor_frames += 1
                 st.rig_status = int(frame.status)
                 st.rig_estop = bool(frame.status & STATUS_ESTOP)
@@ -197,5 +199,5 @@ class UdpDriver(RigDriver):
     def reset_link(self):
         """Forget sequence history and the delay baseline (after a re-arm)."""
         self.peer.reset()
-        self.min_offset = None
+        self.sample_clock = SampleClock()
         self.stats.last_delay_ns = 0
