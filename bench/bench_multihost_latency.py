@@ -39,15 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from his.netbed.bed import NetBed, available
-from his.netbed.split import (
-    DISCOVERY_PORT,
-    HOSTS,
-    REPO,
-    SplitRun,
-    arrivals,
-    dds_env,
-    discovery_server,
-)
+from his.netbed.split import HOSTS, REPO, SplitRun, arrivals, dds_env, start_discovery_server
 
 STACK = REPO / 'stacks' / 'closed_loop_multihost.yaml'
 PHASES = {
@@ -84,11 +76,8 @@ def phase(bed, name, links, samples, logdir):
     bag.parent.mkdir(parents=True)
     domain, server, peers = 100 + (os.getpid() + len(name)) % 100, None, ()
     if discovery == 'server':
-        argv, extra = discovery_server(bed.addr['control'])
-        server = bed.popen('control', argv, env={**os.environ, **extra},
-                           log=logdir / name / 'discovery_server.log')
-        time.sleep(1.0)
-        peers = [f'{bed.addr["control"]}:{DISCOVERY_PORT}']
+        server, peers = start_discovery_server(bed, 'control',
+                                               logdir / name / 'discovery_server.log')
     env = dds_env(os.environ, domain, discovery, peers)
     # the recorder stamps with the wall clock (its log times are the receive times; in
     # lock-step it acks from the message header, not its clock)

@@ -151,6 +151,22 @@ def discovery_server(address, port=DISCOVERY_PORT, server_id=0):
     return argv, {'LD_LIBRARY_PATH': path.rstrip(os.pathsep)}
 
 
+def start_discovery_server(bed, host, log, timeout_s=30.0):
+    """The discovery server (:func:`discovery_server`) on ``host`` of ``bed``, once it
+    runs; returns ``(process, peers)``, ``peers`` the ``ADDRESS:PORT`` list for
+    ``dds_env(..., 'server', peers)``. Raises RuntimeError, with its log, if it does not
+    start within ``timeout_s``."""
+    argv, extra = discovery_server(bed.addr[host])
+    proc = bed.popen(host, argv, env={**os.environ, **extra}, log=log)
+    end = time.monotonic() + timeout_s
+    while 'Server is running' not in Path(log).read_text():
+        if proc.poll() is not None or time.monotonic() > end:
+            raise RuntimeError(f'discovery server on {host} did not start:\n'
+                               f'{Path(log).read_text()[-2000:]}')
+        time.sleep(0.1)
+    return proc, [f'{bed.addr[host]}:{DISCOVERY_PORT}']
+
+
 def domain_for(seed):
     """A DDS domain id of 100..199 (outside the single-host tests' 30..99)."""
     return 100 + (os.getpid() + seed) % 100

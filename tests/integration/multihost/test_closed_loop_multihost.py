@@ -35,14 +35,13 @@ from stackutil import read_bag
 
 from his.netbed.bed import NetBed, available
 from his.netbed.split import (
-    DISCOVERY_PORT,
     HOSTS,
     REPO,
     SplitRun,
     arrivals,
     dds_env,
-    discovery_server,
     domain_for,
+    start_discovery_server,
 )
 
 HERE = REPO / 'tests' / 'integration' / 'multihost'
@@ -109,15 +108,8 @@ def test_lockstep_discovery_server_lossy_links_lose_no_sample(bed, tmp_path):
     on every link."""
     bed.reset()
     bed.set_all(multicast=False, loss=0.01)
-    argv, extra = discovery_server(bed.addr['control'])
-    log = tmp_path / 'discovery_server.log'
-    server = bed.popen('control', argv, env={**os.environ, **extra}, log=log)
-    end = time.monotonic() + 30
-    while 'Server is running' not in log.read_text():
-        assert server.poll() is None and time.monotonic() < end, log.read_text()
-        time.sleep(0.1)
-    env = dds_env(os.environ, domain_for(5), 'server',
-                  [f'{bed.addr["control"]}:{DISCOVERY_PORT}'])
+    server, peers = start_discovery_server(bed, 'control', tmp_path / 'discovery_server.log')
+    env = dds_env(os.environ, domain_for(5), 'server', peers)
     try:
         _lockstep_loses_no_sample(bed, env, tmp_path)
     finally:
