@@ -11,6 +11,7 @@ channel was advertised with: ``ros2msg`` by rosbags' CDR deserialiser, ``protobu
 
 import base64
 import json
+import re
 import struct
 import time
 
@@ -18,6 +19,9 @@ from his.errors import HisError
 from his.live.protobuf import decoder
 
 SUBPROTOCOLS = ('foxglove.websocket.v1', 'foxglove.sdk.v1')
+#: the server's status text for a subscription to a channel it does not know (yet)
+UNKNOWN_CHANNEL = re.compile(r'^Unknown channel ID: (\d+)$')
+RETRIES = 3
 OP_MESSAGE_DATA = 0x01
 OP_TIME = 0x02
 
@@ -61,6 +65,9 @@ class FoxgloveClient:
         ``(topic, log_time_ns, payload bytes, receive monotonic s)`` in arrival order.
     json_messages : list
         Every other server message (status, parameterValues, ...), parsed.
+    retried : dict
+        ``{topic: n}``: subscriptions sent again after the server refused them as an
+        unknown channel that it advertises (:meth:`_retry_unknown`).
     """
 
     def __init__(self, url, timeout=10.0, sock=None):
@@ -77,6 +84,7 @@ class FoxgloveClient:
         self.messages, self.json_messages, self.times = [], [], []
         self.closed = False
         self._next_sub = 1
+        self.retried = {}        # topic -> subscriptions sent again after a refusal
 
     def pump(self, timeout=0.1):
         """Receive and handle one server message; False if none came within ``timeout`` or
@@ -107,6 +115,7 @@ class FoxgloveClient:
                         self.channels.pop(ch['topic'], None)
             else:
                 self.json_messages.append(msg)
+                self._retry_unknown(msg)
             return True
         if frame[0] == OP_MESSAGE_DATA:
             sub, log_time = struct.unpack_from('<IQ', frame, 1)
@@ -137,6 +146,27 @@ class FoxgloveClient:
             subs.append({'id': sid, 'channelId': self.channels[topic]['id']})
         self.send({'op': 'subscribe', 'subscriptions': subs})
         return [s['id'] for s in subs]
+
+    def _retry_unknown(self, msg):
+        """Subscribe again, once per refusal and at most :data:`RETRIES` times per topic, to a
+        topic whose subscription the server refused with "Unknown channel ID" while it
+        still advertises the channel. foxglove-sdk 0.30 sends a new channel's advertise
+        before the channel is in the client's own channel map, so a client that subscribes
+        the moment the advertise arrives can be refused (seen about once in 15 runs, more
+        often on a loaded machine); the refusal comes after the map is filled."""
+        m = UNKNOWN_CHANNEL.match(str(msg.get('message', ''))) if msg.get('op') == 'status' \
+            else None
+        if m is None:
+            return
+        cid = int(m.group(1))
+        ch = self.by_id.get(cid)
+        if ch is None or self.retried.get(ch['topic'], 0) >= RETRIES:
+            return
+        self.retried[ch['topic']] = self.retried.get(ch['topic'], 0) + 1
+        sid = self._next_sub
+        self._next_sub += 1
+        self.subscriptions[sid] = ch['topic']
+        self.send({'op': 'subscribe', 'subscriptions': [{'id': sid, 'channelId': cid}]})
 
     def send(self, msg):
         """Send a JSON message (a dict) or raw text/bytes."""

@@ -85,7 +85,11 @@ def _lockstep_loses_no_sample(bed, env, tmp_path):
     codes, wall = run.finish(240)
     stats = bed.stats()
     bed.reset()
-    assert codes == {'rig': 0, 'control': 0, 'operator': 0}, (codes, run.log('rig')[-3000:])
+    # a host's launcher that did not stop within SplitRun.stop's 30 s after SIGINT was
+    # killed (code None): its log says how far it got (seen once in a fresh-clone run: the
+    # control host logged nothing after its nodes' start-up lines)
+    assert codes == {'rig': 0, 'control': 0, 'operator': 0}, (
+        codes, {h: run.log(h)[-2000:] for h, c in codes.items() if c != 0})
     for link, c in stats.items():          # the faults were there and the data crossed them
         assert c.get('lost', 0) > 0 and c.get('forwarded', 0) > 100, (link, c)
         assert c.get('multicast_blocked', 0) > 0, (link, c)

@@ -9,7 +9,6 @@ mid-stream; a slow client that never reads gets its messages dropped and counted
 the stack and a second client carry on.
 """
 
-import contextlib
 import signal
 import socket
 import subprocess
@@ -293,17 +292,13 @@ def test_his_view_serves_a_bag_with_its_passive_reference(lockstep_run, ros_env,
 
         def count(top):
             return sum(t == top for t, *_ in client.messages)
-        # seen here in 3 of 43 runs: one stream never reached a client subscribed
-        # to both, and the view counted one invalid client message (cause not found);
-        # a stream silent for 15 s is subscribed to again, once, and that is reported
-        with contextlib.suppress(HisError):
-            client.wait_for(lambda: all(count(top) for top in topics), 15, 'both streams')
-        silent = [top for top in topics if not count(top)]
-        if silent:
-            client.subscribe(silent, timeout=10)
+        # seen in 3 of 43 runs: one stream never came, and the view counted one invalid
+        # client message. The SDK queues a new channel's advertise before it enters the
+        # client's channel map, so a subscription sent at once can be refused as an
+        # unknown channel; his.live.client subscribes again on that refusal (retried)
         try:
             client.wait_for(lambda: all(count(top) >= 500 for top in topics), 120,
-                            f'both vehicle_state streams (re-subscribed to {silent})')
+                            f'both vehicle_state streams (retried {client.retried})')
         except HisError as exc:       # what the server told the client, and the SDK's log
             sdk = [ln for ln in log.read_text().splitlines() if 'foxglove' in ln]
             pytest.fail(f'{exc}; counts { {top: count(top) for top in topics} }; channels '

@@ -152,7 +152,10 @@ def test_controller_drops_late_states(in_domain, tmp_path):
             pub.publish(st)
             _spin(node, PERIOD_S)
         end = time.monotonic() + 10.0
-        while time.monotonic() < end and not (len(cmds) >= 20 and diag.get('dropped_late')):
+        # until a /diagnostics after the last state: one from within the burst (the node
+        # publishes them on a timer) holds a partial count
+        while time.monotonic() < end and not (len(cmds) >= 20 and
+                                              diag.get('dropped_late', 0) >= 20):
             _spin(node, 0.1)
     assert not any(k < 20 for k in cmds), sorted(cmds)
     assert sorted(cmds) == list(range(20, 40))

@@ -85,3 +85,32 @@ def test_bad_input_is_counted_and_answered(server):
 def test_busy_port_is_a_his_error(server):
     with pytest.raises(HisError, match=f'127.0.0.1:{server.port}'):
         LiveServer('second', port=server.port)
+
+
+def test_a_refused_subscription_to_an_advertised_channel_is_sent_again(server):
+    """foxglove-sdk queues a channel's advertise before the channel enters the client's map
+    (ConnectedClient::advertise_channels), so a subscription sent at once can be refused
+    with "Unknown channel ID". The client subscribes again on that refusal, at most
+    RETRIES times per topic, and never for a channel the server does not advertise."""
+    from his.live.client import RETRIES
+    client = FoxgloveClient(server.url)
+    client.subscribe(['/demo'])
+    cid = client.channels['/demo']['id']
+    for _ in range(RETRIES + 2):               # the refusal as the server words it
+        client.pump(0.05)
+        client._retry_unknown({'op': 'status', 'level': 2,
+                               'message': f'Unknown channel ID: {cid}'})
+    assert client.retried == {'/demo': RETRIES}
+    # every id stays the topic's: the server keeps whichever of them it accepted (here the
+    # first; it answers the others "already subscribed")
+    assert set(client.subscriptions.values()) == {'/demo'}
+    assert len(client.subscriptions) == RETRIES + 1
+    client._retry_unknown({'op': 'status', 'message': 'Unknown channel ID: 987654'})
+    assert client.retried == {'/demo': RETRIES}
+    time.sleep(0.2)
+    while client.pump(0.05):
+        pass
+    server.log('/demo', b'\x00\x01\x00\x00' + struct.pack('<d', 1.5) + b'\x01\x00\x00\x00\x00',
+               123)
+    client.wait_for(lambda: client.messages, 5, 'a message')
+    assert client.messages[-1][0] == '/demo'
