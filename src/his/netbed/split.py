@@ -8,6 +8,7 @@ Used by tests/integration/multihost/ and bench/bench_multihost_latency.py.
 """
 
 import os
+import subprocess
 import sys
 import sysconfig
 import time
@@ -104,15 +105,28 @@ class SplitRun:
             self.start(host)
 
     def stop(self, key, timeout=30):
+        """SIGINT to a host's launcher; its exit code, or None if it had to be killed
+        after ``timeout`` s (then its process tree's states go into its log first, to say
+        where it hung)."""
         p = self.procs[key]
         if p.poll() is None:
             p.send_signal(2)
         try:
             return p.wait(timeout)
         except Exception:  # noqa: BLE001 - report what happened
+            self._note_hang(key, p, timeout)
             p.kill()
             p.wait()
             return None
+
+    def _note_hang(self, key, proc, timeout):
+        pgid = str(os.getpgid(proc.pid))
+        lines = subprocess.run(['ps', '-e', '--forest', '-o',
+                                'pgid,pid,ppid,stat,wchan:24,etime,args'],
+                               capture_output=True, text=True, check=False).stdout.splitlines()
+        ps = '\n'.join(ln for ln in lines[1:] if ln.split(None, 1)[0] == pgid)
+        with open(self.procs[key].log, 'a', encoding='utf-8') as out:
+            out.write(f'\n[split] {key}: no exit {timeout} s after SIGINT; process group:\n{ps}\n')
 
     def finish(self, timeout=240):
         """Wait for the rig host's launcher (the plant ends the stack); stop the others.
