@@ -17,6 +17,7 @@ import fcntl
 import json
 import os
 import shutil
+import signal
 import socket
 import struct
 import subprocess
@@ -56,6 +57,18 @@ def _ip(*args, check=True):
     if check and r.returncode != 0:
         raise RuntimeError(f'ip {" ".join(args)}: {r.stderr.strip()}')
     return r
+
+
+def _kill_tree(proc):
+    """SIGKILL ``proc``, and its whole process group if it leads one (a launcher started
+    in its own session, whose nodes would otherwise outlive it)."""
+    try:
+        if os.getpgid(proc.pid) == proc.pid:
+            os.killpg(proc.pid, signal.SIGKILL)
+            return
+    except ProcessLookupError:
+        return
+    proc.kill()
 
 
 class NetBed:
@@ -197,7 +210,7 @@ class NetBed:
             try:
                 proc.wait(timeout=max(0.1, end - time.monotonic()))
             except subprocess.TimeoutExpired:
-                proc.kill()
+                _kill_tree(proc)
                 proc.wait()
         if self.switch is not None and self.switch.poll() is None:
             self.switch.terminate()

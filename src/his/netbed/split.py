@@ -7,7 +7,9 @@ operator would; :func:`arrivals` reads when each message of a topic reached the 
 Used by tests/integration/multihost/ and bench/bench_multihost_latency.py.
 """
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import sysconfig
@@ -95,8 +97,10 @@ class SplitRun:
             argv += ['--set', s]
         n = sum(1 for k in self.procs if k.startswith(host))
         log = self.logdir / f'{host}{n or ""}.log'
+        # its own session: a launcher killed after a hang takes its nodes with it (killpg)
         self.procs[f'{host}{n or ""}'] = p = self.bed.popen(host, argv, env=self.env(host),
-                                                            log=log, cwd=REPO)
+                                                            log=log, cwd=REPO,
+                                                            start_new_session=True)
         return p
 
     def start_all(self, order=('operator', 'control', 'rig')):
@@ -115,7 +119,8 @@ class SplitRun:
             return p.wait(timeout)
         except Exception:  # noqa: BLE001 - report what happened
             self._note_hang(key, p, timeout)
-            p.kill()
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGKILL)     # the launcher and the nodes it started
             p.wait()
             return None
 
