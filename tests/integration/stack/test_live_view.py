@@ -206,14 +206,18 @@ def slow_socket(url):
 
 @pytest.fixture(scope='module')
 def slow_run(ros_env, tmp_path_factory):
-    """The lock-step bump with every sample relayed (rate_hz 1000) and a 4-message outbox:
+    """The lock-step bump with every sample relayed (rate_hz 1000) and a 32-message outbox:
     one client that reads, one that never does. Lock-step: every node must still get
-    every sample, so a view that blocked the stack would stall or break the bag."""
+    every sample, so a view that blocked the stack would stall or break the bag. The SDK
+    bounds each client's control queue (advertise, status, time) by the same size and
+    disconnects a client whose control queue overflows: with 4, the reading client was
+    disconnected 0.9 s after it connected in one fresh-clone run (its reads fell behind
+    for a moment on the loaded machine)."""
     tmp = tmp_path_factory.mktemp('live_slow')
     proc, url, bag, log = start_stack(
         LOCKSTEP, tmp, ros_env,
         ['--set', 'plant.duration_s=2.0', '--set', 'live_view.rate_hz=1000.0',
-         '--set', 'live_view.message_backlog_size=4'])
+         '--set', 'live_view.message_backlog_size=32'])
     topics = ['/his/vehicle_state', '/his/mode_energy', SCENE_TOPIC, TRANSFORMS_TOPIC]
     slow = FoxgloveClient(url, sock=slow_socket(url))
     slow.subscribe(topics, timeout=60)            # ... and never reads again
