@@ -13,6 +13,7 @@ the nodes in list order, one at a time: SIGINT, then SIGTERM after the node's
 the remaining grace times short.
 """
 
+import faulthandler
 import os
 import shlex
 import signal
@@ -242,6 +243,9 @@ class ProcessSupervisor:
         if install_signal_handlers and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 previous[sig] = signal.signal(sig, self._on_signal)
+            # SIGUSR1 writes every thread's Python stack to stderr, even with the main
+            # thread blocked: how a launcher that ignores a stop shows where it is stuck
+            faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
         try:
             return self._run()
         finally:

@@ -125,8 +125,11 @@ class SplitRun:
             return None
 
     def _note_hang(self, key, proc, timeout):
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(proc.pid, signal.SIGUSR1)     # his launch: every thread's stack
+        time.sleep(1.0)
         pgid = str(os.getpgid(proc.pid))
-        lines = subprocess.run(['ps', '-e', '--forest', '-o',
+        lines = subprocess.run(['ps', '-e', '-ww', '--forest', '-o',
                                 'pgid,pid,ppid,stat,wchan:24,etime,args'],
                                capture_output=True, text=True, check=False).stdout.splitlines()
         ps = '\n'.join(ln for ln in lines[1:] if ln.split(None, 1)[0] == pgid)
