@@ -2,7 +2,7 @@
 
 Every cycle (``rate_hz``): driver.read() -> watchdog -> Table 6.2 limiter -> driver.write().
 Publishes ``/his/suspension_measurement`` (SuspensionMeasurement, one per new sensor frame,
-stamped with when the rig took the sample: his.rig.sample_time)
+stamped with when the rig took the sample: SensorFrame.sample_ns)
 and ``/his/rig/applied_command`` (RigCommand, what was sent, with the bridge state);
 subscribes ``/his/rig/command`` (RigCommand set-points), ``/his/servo_command``
 (ServoCommand) and ``/his/circuit_config`` (CircuitConfig) for servo pressure and valves,
@@ -17,8 +17,8 @@ import time
 from collections import deque
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.duration import Duration
-from rclpy.time import Time
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
@@ -26,7 +26,6 @@ from his.rig.bridge_config import bridge_from_params
 from his.rig.driver import available, load_driver
 from his.rig.frames import MODE_ACTIVE, CommandFrame
 from his.rig.report import SeqUnwrap, bridge_values, jitter_values
-from his.rig.sample_time import SampleClock
 from his_msgs.msg import CircuitConfig, RigCommand, ServoCommand, SuspensionMeasurement
 from his_ros import qos
 from his_ros.composition import HisNode
@@ -80,7 +79,7 @@ class RigBridgeNode(HisNode):
         self.jitter_us = deque(maxlen=20000)   # cycle lateness (us), the latest cycles
         self.next_ns = None
         self.k = 0
-        self.sample_clock, self.last_stamp_ns = SampleClock(), 0
+        self.last_stamp_ns = 0          # ns, the last measurement stamp (node clock)
         self.in_error = False
         self.diag.set_value('driver', cls.name)
         self.diag.set_value('drivers_available', ','.join(sorted(available())))
@@ -199,15 +198,15 @@ class RigBridgeNode(HisNode):
                 (clock_now - late).to_msg()))
 
     def _sample_stamp(self, frame, clock_now, mono_now):
-        """The measurement's stamp: when the rig took the sample (his.rig.sample_time), on
-        the node's clock, strictly after the previous one. A late cycle drains several
+        """The measurement's stamp: when the rig took the sample (``frame.sample_ns``, the
+        driver's mapping of the rig's stamp, his.rig.sample_time; else its receive time),
+        on the node's clock, strictly after the previous one. A late cycle drains several
         frames; stamped with the cycle's clock they would all carry one time."""
-        t = self.sample_clock.sample_ns(frame.stamp_ns, frame.rx_ns,
-                                        self.driver.stats.peer_restarts)
-        back = 0 if t is None else max(mono_now - t, 0)
+        t = frame.sample_ns or frame.rx_ns
+        back = max(mono_now - t, 0) if t else 0
         ns = max(clock_now.nanoseconds - back, self.last_stamp_ns + 1)
         self.last_stamp_ns = ns
-        return Time(nanoseconds=ns, clock_type=clock_now.clock_type).to_msg()
+        return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def _report(self):
         """Bridge, link and cycle-jitter values (:mod:`his.rig.report`) on /diagnostics."""

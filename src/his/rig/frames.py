@@ -68,6 +68,9 @@ class SensorFrame:
         Sequence number of the last command frame the rig applied.
     rx_ns : int
         Receive time on the bridge's monotonic clock (ns); 0 if unknown.
+    sample_ns : int
+        When the rig took the sample, on the bridge's monotonic clock (ns; a driver with
+        rig stamps maps them, :mod:`his.rig.sample_time`); 0 if unknown (then ``rx_ns``).
     """
 
     seq: int = 0
@@ -78,6 +81,7 @@ class SensorFrame:
     actuator_position: np.ndarray = field(default_factory=lambda: np.zeros(N_ACTUATORS))
     cmd_echo: int = 0
     rx_ns: int = 0
+    sample_ns: int = 0
 
     def channel(self, name):
         """Value of one channel (NaN if invalid)."""

@@ -141,7 +141,7 @@ class UdpDriver(RigDriver):
                 # when the rig took it, on this clock (<= rx): a frame read by a late cycle
                 # is as fresh as its sample, not as its reading; the delay above the
                 # fastest frame's is the ``delayed`` check's
-                sampled = self.sample_clock.sample_ns(dg.stamp_ns, rx)
+                sampled = frame.sample_ns = self.sample_clock.sample_ns(dg.stamp_ns, rx)
                 st.last_delay_ns = rx - sampled
                 st.last_sensor_ns = sampled
                 st.sensor_frames += 1
